@@ -17,21 +17,11 @@ from typing import Any, ClassVar
 
 from .answer import Answer
 from .conventions import Convention
+from .errors import AdapterError
 from .registry import Spec
 from .sample import Sample
 
 __all__ = ["Adapter", "AdapterError", "OutputFormat", "Prediction"]
-
-
-class AdapterError(RuntimeError):
-    """A request that failed for good (after any retries). Recorded as an error; retried on resume.
-
-    ``retryable`` says whether a later attempt could succeed (a resume retries either way).
-    """
-
-    def __init__(self, message: str, *, retryable: bool = False) -> None:
-        super().__init__(message)
-        self.retryable = retryable
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 from importlib import metadata
 from typing import Any
 
+from .errors import UnknownName
+
 __all__ = [
     "KINDS",
     "Entry",
@@ -31,13 +33,6 @@ __all__ = [
 
 KINDS = ("suite", "adapter", "protocol")
 _ENTRY_POINT_GROUPS = {"adapter": "vabench.adapters", "suite": "vabench.suites"}
-
-
-class UnknownName(KeyError):
-    """An unknown suite, adapter or protocol name; the message lists the known ones."""
-
-    def __str__(self) -> str:  # KeyError quotes its argument; keep the message readable
-        return str(self.args[0])
 
 
 @dataclass(frozen=True)

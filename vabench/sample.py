@@ -12,6 +12,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from .errors import ImageError
 from .region import Region
 
 __all__ = ["Sample", "ImageRef", "ImageError", "Task", "TASKS", "MAX_IMAGE_PIXELS"]
@@ -21,10 +22,6 @@ TASKS: tuple[str, ...] = ("point", "trace", "choice")
 
 #: Images above this many pixels are rejected before decoding (decompression bombs).
 MAX_IMAGE_PIXELS = 64_000_000
-
-
-class ImageError(ValueError):
-    """An image that cannot be read: missing, corrupt, or too large."""
 
 
 @dataclass(frozen=True, eq=False)

@@ -8,6 +8,8 @@ from typing import Any
 
 import numpy as np
 
+from vabench.errors import ExecutorError
+
 __all__ = [
     "ExecutorError",
     "as_intrinsics",
@@ -22,10 +24,6 @@ __all__ = [
 
 #: Depth images above this many pixels are rejected before decoding.
 _MAX_DEPTH_PIXELS = 64_000_000
-
-
-class ExecutorError(ValueError):
-    """An aid that cannot be turned into motion: no depth at an endpoint, a bad K, a bad trace."""
 
 
 def as_intrinsics(K: Any) -> np.ndarray:

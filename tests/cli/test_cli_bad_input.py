@@ -93,8 +93,9 @@ def test_invalid_utf8_and_deep_nesting_in_annotations(tmp_path):
     half = F.point_suite(tmp_path / "tree" / "more" / "e", n=2)  # deeper, and without its records
     (half / "annotations.jsonl").unlink()
     for folder, needle in ((bad_records, "not UTF-8"), (bad_header, "not UTF-8"), (deep, "nested too deeply")):
+        # a malformed annotation is input the user corrects: exit 2 (vabench.errors.AnnotationError)
         proc = F.vabench("run", "--model", "center", "--suite", str(folder), "--out", str(tmp_path / "r"), "--quiet",
-                         cwd=tmp_path, check=1)
+                         cwd=tmp_path, check=2)
         _one_line_error(proc, needle, f"{folder}/")  # the file named with its folder
     proc = F.vabench("validate", str(tmp_path / "tree"), cwd=tmp_path, check=1)
     assert "Traceback" not in proc.stderr
@@ -163,7 +164,7 @@ def test_nan_boxes_truncated_images_and_bombs_are_caught(tmp_path):
     assert "annotations.jsonl:3: image: image images/p002.png is corrupt" in out
     assert "annotations.jsonl:4: image: image images/p003.png is over the limit" in out
     proc = F.vabench("run", "--model", "center", "--suite", str(root), "--out", str(tmp_path / "r"), "--quiet",
-                     cwd=tmp_path, check=1)
+                     cwd=tmp_path, check=2)
     _one_line_error(proc, "annotations.jsonl:1", "NaN")
 
 
@@ -176,7 +177,7 @@ def test_run_applies_the_size_and_coordinate_rules(tmp_path, edit, needle):
     recs = _records(root)
     _rewrite(root, [edit(recs[0]), *recs[1:]])
     proc = F.vabench("run", "--model", "center", "--suite", str(root), "--out", str(tmp_path / "r"), "--quiet",
-                     cwd=tmp_path, check=1)
+                     cwd=tmp_path, check=2)
     _one_line_error(proc, "annotations.jsonl:1", needle)
     assert not (tmp_path / "r").exists()
 
@@ -187,7 +188,7 @@ def test_a_gt_trace_point_far_outside_is_refused(tmp_path):
     recs[0]["trace"][1] = [1e300, 1e300]
     _rewrite(root, recs)
     proc = F.vabench("run", "--model", "center", "--suite", str(root), "--out", str(tmp_path / "r"), "--quiet",
-                     cwd=tmp_path, check=1)
+                     cwd=tmp_path, check=2)
     _one_line_error(proc, "trace[1]", "outside the 64x48 image")
 
 

@@ -7,14 +7,13 @@ import argparse
 import importlib
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 
 from .._version import __version__
-from ..errors import UsageError
+from ..errors import EXIT_FAILED, EXIT_OK, EXIT_PARTIAL, EXIT_USAGE, UsageError, VabenchError
 
-__all__ = ["main", "COMMANDS", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "EXIT_PARTIAL", "UsageError"]
-
-EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_PARTIAL = 0, 1, 2, 3
+__all__ = ["main", "COMMANDS", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "EXIT_PARTIAL", "UsageError", "as_usage"]
 
 #: Subcommand name → module in this package.
 COMMANDS: dict[str, str] = {
@@ -61,14 +60,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         code = int(args._run(args) or 0)
         sys.stdout.flush()  # a closed pipe shows here, inside the handler below, not at exit
         return code
-    except UsageError as exc:
+    except VabenchError as exc:  # the one place errors become exit codes (see vabench.errors)
         print(f"vabench {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return exc.exit_code
     except KeyboardInterrupt:
         print("vabench: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:
         return _closed_pipe()
+
+
+@contextmanager
+def as_usage(*types: type[BaseException]) -> Iterator[None]:
+    """Inside this block, a foreign exception of one of ``types`` (a ``ValueError`` from a file the
+    user named, say) becomes a `UsageError` (exit 2); vabench's own errors pass through with their
+    own exit codes, which `main` applies."""
+    try:
+        yield
+    except VabenchError:
+        raise
+    except types as exc:
+        raise UsageError(str(exc)) from exc
 
 
 def _warn_missing_data_dir(args: argparse.Namespace) -> None:

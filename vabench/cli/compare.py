@@ -8,7 +8,7 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
-from . import EXIT_FAILED, EXIT_OK, UsageError
+from . import EXIT_FAILED, EXIT_OK, UsageError, as_usage
 
 __all__ = ["HELP", "add_arguments", "run"]
 
@@ -30,18 +30,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Print the comparison."""
     from ..leaderboard import compare_runs, format_comparison, read_headers
-    from ..runner import RunLogError
 
     if not 0 < args.level < 1:
         raise UsageError(f"--level must lie between 0 and 1, e.g. 0.95; got {args.level}")
     if Path(args.run_a).resolve() == Path(args.run_b).resolve():
         raise UsageError(f"RUN_A and RUN_B are the same folder ({args.run_a}); name two runs to compare")
-    try:
+    with as_usage(FileNotFoundError, ValueError):
         diffs = compare_runs(args.run_a, args.run_b, suites=args.suite, metric_names=args.metric,
                              level=args.level, n_boot=args.n_boot, seed=args.seed)
         labels = [h.label for h in read_headers([args.run_a, args.run_b])]
-    except (FileNotFoundError, RunLogError, ValueError) as exc:
-        raise UsageError(str(exc)) from exc
     if not diffs:  # a comparison of nothing is a failed comparison, also for scripts reading --json
         if args.json:
             print("[]")

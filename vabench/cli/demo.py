@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from . import EXIT_OK, EXIT_PARTIAL, UsageError
+from . import EXIT_OK, EXIT_PARTIAL
 
 HELP = "run every CPU model on the bundled mini suites, score execution, write the leaderboard to reports/"
 
@@ -87,13 +87,9 @@ def run_demo(out: Path, *, limit: int | None = None, seed: int = 0, progress: bo
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..runner import SetupError, summary_table
+    from ..runner import summary_table
 
-    try:
-        results = run_demo(Path(args.out), limit=args.limit, seed=args.seed,
-                           progress=False if args.quiet else None)
-    except SetupError as exc:
-        raise UsageError(str(exc)) from exc
+    results = run_demo(Path(args.out), limit=args.limit, seed=args.seed, progress=False if args.quiet else None)
     if importlib.util.find_spec("torch") is None:
         print(f"note: {TORCH_HINT}", file=sys.stderr)
     print(summary_table([(model, res.header) for model, res in results]))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from . import EXIT_OK, UsageError
+from . import EXIT_OK, UsageError, as_usage
 
 __all__ = ["HELP", "add_arguments", "run"]
 
@@ -26,18 +26,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Write the outputs and list them."""
     from ..leaderboard import write_leaderboard
-    from ..runner import RunLogError
 
     sources = list(args.run_dirs) + list(args.runs)
     if not sources:
         raise UsageError("give run folders (vabench leaderboard runs/a runs/b) or --runs DIR holding them")
     if args.gallery < 0:
         raise UsageError(f"--gallery must be 0 or more, got {args.gallery}")
-    try:
+    with as_usage(FileNotFoundError, ValueError):
         written = write_leaderboard(sources, args.out, reported=not args.no_reported, gallery=args.gallery,
                                     charts=not args.no_charts, data_dir=args.data_dir)
-    except (FileNotFoundError, RunLogError, ValueError) as exc:
-        raise UsageError(str(exc)) from exc
     charts = sum(1 for k in written if k.startswith("chart:"))
     print(f"wrote {written['markdown']}, {written['csv']}, {written['html']} and {charts} chart(s)")
     return EXIT_OK

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from . import EXIT_OK, UsageError
+from . import EXIT_OK, UsageError, as_usage
 
 __all__ = ["HELP", "add_arguments", "run"]
 
@@ -23,8 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Render and say how many files were written, and how fast."""
-    from ..render import SuiteLoadError, render_run
-    from ..runner import RunLogError
+    from ..render import render_run
 
     if args.limit is not None and args.limit < 1:
         raise UsageError(f"--limit must be at least 1, got {args.limit}")
@@ -33,10 +32,8 @@ def run(args: argparse.Namespace) -> int:
     if holds_run(args.out):  # renderings never go into a run folder (its own or another run's)
         raise UsageError(f"--out {args.out} holds a run; give a folder of its own for the renderings")
     t0 = time.perf_counter()
-    try:
+    with as_usage(ValueError):  # RunLogError, SuiteLoadError keep their exit codes (vabench.errors)
         paths = render_run(args.run_dir, args.out, args.limit, suites=args.suite, data_dir=args.data_dir)
-    except (RunLogError, SuiteLoadError, ValueError) as exc:
-        raise UsageError(str(exc)) from exc
     dt = time.perf_counter() - t0
     print(f"wrote {len(paths)} renderings to {args.out} in {dt:.2f}s")
     return EXIT_OK

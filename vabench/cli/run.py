@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+from ..errors import VabenchError
 from . import EXIT_FAILED, EXIT_OK, EXIT_PARTIAL, UsageError
 
 HELP = "run a model on suites into a run folder (resumable), parse and score every answer"
@@ -52,12 +53,8 @@ def default_out(model: str) -> Path:
 
 def run(args: argparse.Namespace) -> int:
     from ..protocols import get_protocol
-    from ..registry import UnknownName
     from ..runner import (
-        DamagedRun,
-        RunLogError,
         RunOptions,
-        SetupError,
         build_adapter,
         execute,
         parse_model_args,
@@ -66,42 +63,28 @@ def run(args: argparse.Namespace) -> int:
         resolve_suites,
         summary_table,
     )
-    from ..suites import AnnotationError
+    # UnknownName, SetupError, AnnotationError, SuiteNotFound: exit 2, mapped in vabench.cli.main
+    protocol = get_protocol(args.protocol)
+    options = RunOptions(concurrency=args.concurrency, limit=args.limit, seed=args.seed, resume=args.resume,
+                         overwrite=args.overwrite, progress=False if args.quiet else None)
+    adapter = build_adapter(args.model, parse_model_args(args.model_arg),
+                            cache=False if args.no_cache else None, seed=args.seed)
+    suites, note = resolve_suites(args.suite, adapter, args.data_dir)
+    notes = preflight(adapter, suites)
+    from ..judge import spec_from_args
 
-    try:
-        protocol = get_protocol(args.protocol)
-        options = RunOptions(concurrency=args.concurrency, limit=args.limit, seed=args.seed, resume=args.resume,
-                             overwrite=args.overwrite, progress=False if args.quiet else None)
-        adapter = build_adapter(args.model, parse_model_args(args.model_arg),
-                                cache=False if args.no_cache else None, seed=args.seed)
-        suites, note = resolve_suites(args.suite, adapter, args.data_dir)
-        notes = preflight(adapter, suites)
-        from ..judge import spec_from_args
-
-        spec_from_args(args)  # a bad judge option fails now, before the model is paid for
-    except UnknownName as exc:
-        raise UsageError(str(exc)) from exc
-    except SetupError as exc:
-        raise UsageError(str(exc)) from exc
-    except AnnotationError as exc:
-        print(f"vabench run: error: {exc}", file=sys.stderr)
-        return EXIT_FAILED
+    spec_from_args(args)  # a bad judge option fails now, before the model is paid for
     for line in [note, *notes]:
         if line:
             print(line, file=sys.stderr)
     out = Path(args.out) if args.out else default_out(args.model)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} is a file; give a folder for the run (it is created if missing)")
-    from ..client import ClientError
-
-    try:
+    try:  # SetupError, DamagedRun → 2; RunLogError, ClientError (no usable endpoint) → 1: vabench.cli.main
         result = execute(out, adapter, suites, protocol, options, command=redact_argv(["vabench", *sys.argv[1:]]),
                          data_dir=args.data_dir, label=args.label)
-    except (SetupError, DamagedRun) as exc:
-        raise UsageError(str(exc)) from exc
-    except (RunLogError, ClientError) as exc:  # ClientError: the probe found no usable endpoint
-        print(f"vabench run: error: {exc}", file=sys.stderr)
-        return EXIT_FAILED
+    except VabenchError:
+        raise
     except OSError as exc:  # a full disk, a read-only or vanished folder: what finished is on disk
         where = exc.filename or out
         print(f"vabench run: error: cannot write {where}: {exc.strerror or exc}; free space or fix permissions, "

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import EXIT_FAILED, EXIT_OK, UsageError
+from ..errors import VabenchError
+from . import EXIT_FAILED, EXIT_OK
 
 HELP = "re-score a run's stored answers under a protocol, without calling the model"
 
@@ -21,18 +22,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..registry import UnknownName
-    from ..runner import DamagedRun, NotARunFolder, RunLogError, SetupError, rescore, summary_table
+    from ..runner import rescore, summary_table
 
-    try:
+    try:  # UnknownName, SetupError, NotARunFolder, DamagedRun → 2; RunLogError → 1: vabench.cli.main
         header = rescore(args.run_dir, args.protocol, args.out, data_dir=args.data_dir, overwrite=args.overwrite)
-    except UnknownName as exc:
-        raise UsageError(str(exc)) from exc
-    except (SetupError, NotARunFolder, DamagedRun) as exc:
-        raise UsageError(str(exc)) from exc
-    except RunLogError as exc:
-        print(f"vabench score: error: {exc}", file=sys.stderr)
-        return EXIT_FAILED
+    except VabenchError:
+        raise
     except OSError as exc:
         print(f"vabench score: error: cannot write {exc.filename or args.out or args.run_dir}: "
               f"{exc.strerror or exc}; free space or fix permissions and run it again", file=sys.stderr)

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from . import EXIT_FAILED, EXIT_OK, EXIT_PARTIAL, UsageError
+from . import EXIT_OK, EXIT_PARTIAL, UsageError, as_usage
 
 __all__ = ["HELP", "add_arguments", "run"]
 
@@ -29,31 +29,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from vabench.runner import SetupError, parse_model_args, redact_argv
-    from vabench.sim import SimOptions, SimUnavailable, run_sim, seeing_vs_doing
+    from vabench.runner import parse_model_args, redact_argv
+    from vabench.sim import SimOptions, run_sim, seeing_vs_doing
 
     if args.seeing_vs_doing:
         if not args.out:
             raise UsageError("--seeing-vs-doing needs --out DIR for the report")
-        try:
+        with as_usage(OSError, ValueError):
             table = seeing_vs_doing([Path(p) for p in args.seeing_vs_doing], Path(args.out))
-        except (OSError, ValueError) as exc:
-            raise UsageError(str(exc)) from exc
         print(table)
         return EXIT_OK
     if not args.model or not args.out:
         raise UsageError("give --model NAME and --out DIR, e.g. vabench sim --model oracle --episodes 10 --out runs/sim-oracle")
-    try:
-        opts = SimOptions(model=args.model, out=Path(args.out), model_args=parse_model_args(args.model_arg),
-                          episodes=args.episodes, seed=args.seed, cache=not args.no_cache,
-                          strips=not args.no_strips, progress=not args.no_progress,
-                          command=redact_argv(["vabench", *sys.argv[1:]]))
-        result = run_sim(opts)
-    except SetupError as exc:
-        raise UsageError(str(exc)) from exc
-    except SimUnavailable as exc:
-        print(f"vabench sim: error: {exc}", file=sys.stderr)
-        return EXIT_FAILED
+    opts = SimOptions(model=args.model, out=Path(args.out), model_args=parse_model_args(args.model_arg),
+                      episodes=args.episodes, seed=args.seed, cache=not args.no_cache,
+                      strips=not args.no_strips, progress=not args.no_progress,
+                      command=redact_argv(["vabench", *sys.argv[1:]]))
+    result = run_sim(opts)  # SetupError → 2, SimUnavailable → 1: vabench.cli.main
     h = result.header
     s = h["summary"]["sim"]
     succ = s["sim_success"]

@@ -6,13 +6,10 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
+from ..errors import SuiteLoadError
 from ..sample import Sample
 
 __all__ = ["SuiteLoadError", "run_samples"]
-
-
-class SuiteLoadError(ValueError):
-    """A suite a run names cannot be loaded (missing data, or changed since the run)."""
 
 
 def _entries(header: Mapping[str, Any]) -> dict[str, dict[str, Any]]:

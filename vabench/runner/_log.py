@@ -21,6 +21,7 @@ from typing import Any, TextIO
 
 from vabench._json import loads_line
 
+from ..errors import DamagedRun, NotARunFolder, RunLogError
 from ._record import Record
 
 __all__ = [
@@ -63,15 +64,6 @@ def holds_run(folder: str | os.PathLike[str]) -> bool:
     return (path / HEADER_NAME).exists() or (path / SAMPLES_NAME).exists()
 
 
-class RunLogError(ValueError):
-    """A run folder that cannot be read; the message says which file and line, and what to do."""
-
-
-class NotARunFolder(RunLogError):
-    """A path given as a run folder that holds no run (a typo, a suite folder, a folder of runs):
-    bad input, exit code 2 in every command."""
-
-
 def not_a_run_message(path: Path) -> str:
     """What ``path`` is instead of a run folder, and what to type: a folder of runs lists its runs."""
     if not path.exists():
@@ -87,11 +79,6 @@ def not_a_run_message(path: Path) -> str:
         return f"{path} is a folder of {len(runs)} run(s), not one run: {shown}; name one of them"
     return (f"{path} is not a run folder (it holds no {HEADER_NAME}); give the folder `vabench run --out DIR` wrote "
             "(`vabench run` prints it on its last line)")
-
-
-class DamagedRun(RunLogError):
-    """A run folder whose files hold something the run log cannot hold (bad JSON, invalid
-    UTF-8, wrong types): bad input, exit code 2 in every command."""
 
 
 def damaged(path: Path, detail: str) -> DamagedRun:

@@ -11,14 +11,10 @@ from typing import Any
 
 from .. import registry
 from ..adapter import Adapter, AdapterError
-from ..errors import UsageError
+from ..errors import SetupError, UsageError
 from ._header import redact
 
 __all__ = ["ResolvedSuite", "SetupError", "accepts", "build_adapter", "parse_model_args", "preflight", "resolve_suites"]
-
-
-class SetupError(ValueError):
-    """Bad arguments or a conflicting run folder (exit code 2); the message says what to type."""
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import SimUnavailable
 from ._task import SimObject, Task
 
 __all__ = ["CAMERA", "ROBOT_BASE", "SimCamera", "SimUnavailable", "franka_assets", "scene_xml"]
@@ -19,10 +20,6 @@ INSTALL = "pip install 'vabench[sim]'"
 #: Where the Panda's base stands (world, m): behind the table, facing the camera (-y).
 ROBOT_BASE = (0.0, 0.45, 0.0)
 _DENSITY = 500.0  # kg/m³ for every object (light wood or plastic)
-
-
-class SimUnavailable(RuntimeError):
-    """The simulator cannot run here (missing extra or renderer); the message says what to install."""
 
 
 @dataclass(frozen=True)
