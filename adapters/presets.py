@@ -1,9 +1,9 @@
 """Presets of the `openai` adapter: per task, the prompt, the answer syntax and its convention.
 
-A `Preset` is a small frozen object. Built-in presets are looked up by name
-(``--model-arg preset=qwen3-vl``); a preset of your own is given as ``module:ATTR``
-(``--model-arg preset=my_presets:SPATIAL``) or added with :func:`register_preset`
-(see docs/bring-your-own-model.md).
+A `Preset` is a small frozen object. Presets are looked up by name in `vabench.registry`
+(kind ``preset``: ``--model-arg preset=qwen3-vl``); a preset of your own is given as
+``module:ATTR`` (``--model-arg preset=my_presets:SPATIAL``), added with :func:`register_preset`
+or declared in the ``vabench.presets`` entry-point group (see docs/bring-your-own-model.md).
 
 Prompt templates are ``str.format`` strings with ``{instruction}``, ``{width}``,
 ``{height}`` and, for choice items, ``{options}`` (one ``(A) text`` line per option).
@@ -19,6 +19,8 @@ import importlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
+
+from vabench import registry
 
 __all__ = ["Preset", "PRESETS", "register_preset", "get_preset", "CHOICE_PROMPT"]
 
@@ -153,16 +155,15 @@ ROBOBRAIN2 = Preset(
     convention={"point": "pixel", "trace": "pixel"},
 )
 
-_PRESETS: dict[str, Preset] = {p.name: p for p in (GPT, QWEN3_VL, MOLMO, GEMINI, ROBOBRAIN2)}
-#: Read-only view of the registered presets.
-PRESETS: Mapping[str, Preset] = MappingProxyType(_PRESETS)
+#: Read-only, live view of the registered presets (built-in, registered and from entry points).
+PRESETS: Mapping[str, Preset] = registry.view("preset")
 
 
 def register_preset(preset: Preset) -> Preset:
-    """Make ``preset`` available by its name (``--model-arg preset=NAME``)."""
+    """Make ``preset`` available by its name (``--model-arg preset=NAME``) in this process."""
     if not isinstance(preset, Preset):
         raise TypeError(f"register_preset takes a Preset, got {type(preset).__name__}")
-    _PRESETS[preset.name] = preset
+    registry.register("preset", preset.name, preset, description=preset.description)
     return preset
 
 
@@ -170,8 +171,6 @@ def get_preset(name: str | Preset) -> Preset:
     """A registered preset by name, or one imported from ``module:ATTR``."""
     if isinstance(name, Preset):
         return name
-    if name in _PRESETS:
-        return _PRESETS[name]
     if ":" in name:
         module, _, attr = name.partition(":")
         try:
@@ -181,4 +180,10 @@ def get_preset(name: str | Preset) -> Preset:
         if not isinstance(obj, Preset):
             raise ValueError(f"{name!r} is a {type(obj).__name__}, not an adapters.presets.Preset")
         return obj
-    raise ValueError(f"unknown preset {name!r}; known presets: {', '.join(sorted(_PRESETS))}, or give module:ATTR")
+    try:
+        obj = registry.get("preset", name)
+    except registry.UnknownName as exc:
+        raise registry.UnknownName(f"{exc}, or give module:ATTR") from None
+    if not isinstance(obj, Preset):
+        raise ValueError(f"the preset registered as {name!r} is a {type(obj).__name__}, not an adapters.presets.Preset")
+    return obj

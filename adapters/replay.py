@@ -16,20 +16,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, ClassVar
 
+from vabench import registry
 from vabench.adapter import Adapter, AdapterError, OutputFormat, Prediction
-from vabench.conventions import CONVENTION_NAMES
 from vabench.sample import Sample
 
 __all__ = ["ReplayAdapter", "ID_KEYS", "TEXT_KEYS"]
 
 ID_KEYS = ("id", "question_id")
 TEXT_KEYS = ("text", "answer", "prediction", "response")
-
-
-def _syntaxes() -> tuple[str, ...]:
-    from vabench.answers import SYNTAXES
-
-    return tuple(SYNTAXES)
 
 
 def _first(line: dict[str, Any], keys: tuple[str, ...]) -> Any:
@@ -51,10 +45,12 @@ class ReplayAdapter(Adapter):
         if missing:
             raise ValueError(
                 f"replay needs {', '.join(missing)} (path: the JSONL answer file; syntax: one of "
-                f"{', '.join(_syntaxes())}; convention: one of {', '.join(CONVENTION_NAMES)})"
+                f"{', '.join(registry.names('syntax'))}; convention: one of {', '.join(registry.names('convention'))})"
             )
-        if syntax not in _syntaxes():
-            raise ValueError(f"unknown syntax {syntax!r}; use --model-arg syntax= one of {', '.join(_syntaxes())}")
+        try:
+            registry.entry("syntax", str(syntax))
+        except registry.UnknownName as exc:
+            raise ValueError(f"{exc}; use --model-arg syntax=NAME (`vabench list syntax` describes each)") from None
         self.path = Path(str(path))
         self.format = OutputFormat.of(str(syntax), str(convention))  # unknown conventions list the known ones
         self._answers = self._read(self.path)

@@ -64,8 +64,10 @@ class SetupError(UsageError, ValueError):
     cannot be built, a run folder that holds another run. Raised before any sample is asked."""
 
 
-class UnknownName(UsageError, KeyError):
-    """An unknown registry name (suite, adapter, protocol…); the message lists the known ones."""
+class UnknownName(UsageError, KeyError, ValueError):
+    """An unknown registry name (suite, adapter, protocol, preset, syntax, convention…); the
+    message lists the known ones. Also a ``ValueError``: ``Convention.named`` and
+    ``vabench.answers.parse`` raised that for an unknown name before they read the registry."""
 
     def __str__(self) -> str:  # KeyError quotes its argument; keep the message readable
         return str(self.args[0]) if self.args else ""

@@ -1,18 +1,20 @@
-"""One registry for every extension kind: suites, adapters, protocols (STYLE §3–4).
+"""One registry for every extension kind: suites, adapters, protocols, model presets, answer
+syntaxes and coordinate conventions (STYLE §3–4).
 
 Entries are keyed by ``(kind, name)``. A target is either the object itself or a lazy
 ``"module:attr"`` string imported on first use, so the core never imports heavy packages
-at start-up. Third-party packages add entries through the ``vabench.adapters`` and
-``vabench.suites`` entry-point groups. Built objects remember their :class:`Spec`.
+at start-up. The built-in entries live in ``vabench._builtins`` and are read the first time a
+kind is used; third-party packages add entries through the entry-point group of each kind
+(``vabench.adapters``, ``vabench.suites``, ``vabench.protocols``, ``vabench.presets``,
+``vabench.syntaxes``, ``vabench.conventions``). Built objects remember their :class:`Spec`.
 """
 
 from __future__ import annotations
 
-import difflib
 import importlib
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
-from importlib import metadata
 from typing import Any
 
 from .errors import UnknownName
@@ -29,10 +31,31 @@ __all__ = [
     "names",
     "suggest",
     "entries",
+    "entry_point_group",
+    "describe",
+    "view",
+    "kind_named",
+    "catalog",
 ]
 
-KINDS = ("suite", "adapter", "protocol")
-_ENTRY_POINT_GROUPS = {"adapter": "vabench.adapters", "suite": "vabench.suites"}
+
+@dataclass(frozen=True)
+class _Kind:
+    plural: str
+    noun: str = ""  # how messages name one entry, when not the kind itself
+
+
+#: Every extension kind. Adding a kind is one line here: its entry-point group is
+#: ``vabench.<plural>`` and its built-ins, if any, go in ``vabench._builtins``.
+_KINDS: dict[str, _Kind] = {
+    "suite": _Kind("suites"),
+    "adapter": _Kind("adapters"),
+    "protocol": _Kind("protocols"),
+    "preset": _Kind("presets", "model preset"),
+    "syntax": _Kind("syntaxes", "answer syntax"),
+    "convention": _Kind("conventions", "coordinate convention"),
+}
+KINDS: tuple[str, ...] = tuple(_KINDS)
 
 
 @dataclass(frozen=True)
@@ -49,11 +72,20 @@ class Spec:
 
 @dataclass
 class Entry:
+    """One registered name: its target (the object, or ``"module:attr"`` until first loaded),
+    a one-line description and free-form ``info`` a kind may use (``reads`` for syntaxes)."""
+
     kind: str
     name: str
     target: Any  # object or "module:attr"
     description: str = ""
     info: dict[str, Any] = field(default_factory=dict)
+    #: Where the entry came from: ``"module:attr"`` of a lazy target, else the object's module.
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.source:
+            self.source = self.target if isinstance(self.target, str) else _where(self.target)
 
     def load(self) -> Any:
         if isinstance(self.target, str):
@@ -65,19 +97,40 @@ class Entry:
         return self.target
 
 
+def _where(obj: Any) -> str:
+    module = getattr(obj, "__module__", None) or type(obj).__module__
+    qualname = getattr(obj, "__qualname__", None)
+    return f"{module}:{qualname}" if qualname else module
+
+
 _REGISTRY: dict[str, dict[str, Entry]] = {k: {} for k in KINDS}
 _plugins_loaded: set[str] = set()
-_builtins_loaded = False
+_builtins_loaded: set[str] = set()
+_builtins_loading: set[str] = set()
+# Runs parse answers in worker threads: the first lookups of a kind may race to load it.
+_LOCK = threading.RLock()
 
 
 def _check_kind(kind: str) -> None:
-    if kind not in KINDS:
+    if kind not in _KINDS:
         raise ValueError(f"unknown registry kind {kind!r}; known kinds: {', '.join(KINDS)}")
 
 
-def register(kind: str, name: str, target: Any = None, *, description: str = "", **info: Any):
-    """Register ``target`` under ``(kind, name)``; usable as a decorator when target is None."""
+def entry_point_group(kind: str) -> str:
+    """The entry-point group third-party packages declare entries of ``kind`` in."""
     _check_kind(kind)
+    return f"vabench.{_KINDS[kind].plural}"
+
+
+def register(kind: str, name: str, target: Any = None, *, description: str = "", **info: Any):
+    """Register ``target`` under ``(kind, name)``; usable as a decorator when target is None.
+
+    The built-ins of ``kind`` are read first, so a name registered here replaces a built-in
+    one rather than being replaced by it later. Entries from entry points never replace one
+    registered by name.
+    """
+    _check_kind(kind)
+    _load_builtins(kind)
 
     def _do(obj: Any) -> Any:
         _REGISTRY[kind][name] = Entry(kind, name, obj, description, dict(info))
@@ -89,28 +142,44 @@ def register(kind: str, name: str, target: Any = None, *, description: str = "",
     return target
 
 
-def _load_builtins() -> None:
-    global _builtins_loaded
-    if not _builtins_loaded:
-        _builtins_loaded = True
-        importlib.import_module("vabench._builtins")
+def _load_builtins(kind: str) -> None:
+    if kind in _builtins_loaded:
+        return
+    with _LOCK:
+        if kind in _builtins_loaded or kind in _builtins_loading:
+            return  # loaded meanwhile, or a built-in registering itself while its kind loads
+        _builtins_loading.add(kind)
+        try:
+            importlib.import_module("vabench._builtins").load(kind)
+            _builtins_loaded.add(kind)
+        finally:
+            _builtins_loading.discard(kind)
 
 
 def _load_plugins(kind: str) -> None:
-    group = _ENTRY_POINT_GROUPS.get(kind)
-    if group is None or kind in _plugins_loaded:
+    if kind in _plugins_loaded:
         return
-    _plugins_loaded.add(kind)
-    for ep in metadata.entry_points(group=group):
-        if ep.name not in _REGISTRY[kind]:
-            _REGISTRY[kind][ep.name] = Entry(kind, ep.name, ep.value, f"plugin ({ep.value})")
+    from importlib import metadata  # costly to import; only when a kind is first looked up
+
+    with _LOCK:
+        if kind in _plugins_loaded:
+            return
+        for ep in metadata.entry_points(group=entry_point_group(kind)):
+            if ep.name not in _REGISTRY[kind]:
+                _REGISTRY[kind][ep.name] = Entry(kind, ep.name, ep.value, f"plugin ({ep.value})", {"plugin": True})
+        _plugins_loaded.add(kind)
+
+
+def _table(kind: str) -> dict[str, Entry]:
+    _check_kind(kind)
+    _load_builtins(kind)
+    _load_plugins(kind)
+    return _REGISTRY[kind]
 
 
 def entries(kind: str) -> dict[str, Entry]:
-    _check_kind(kind)
-    _load_builtins()
-    _load_plugins(kind)
-    return dict(sorted(_REGISTRY[kind].items()))
+    """Every entry of ``kind`` (built-in, registered and from entry points), sorted by name."""
+    return dict(sorted(_table(kind).items()))
 
 
 def names(kind: str) -> list[str]:
@@ -121,6 +190,8 @@ def suggest(name: str, known: list[str]) -> list[str]:
     """The known names ``name`` was probably meant as: a match ignoring case, else the closest
     spelling difflib finds (``mini-pint`` → ``mini-point``) and the names it begins (``fsd`` →
     ``fsd-paper``)."""
+    import difflib
+
     folded = {k.lower(): k for k in known}
     if name.lower() in folded:
         return [folded[name.lower()]]
@@ -130,12 +201,18 @@ def suggest(name: str, known: list[str]) -> list[str]:
 
 
 def entry(kind: str, name: str) -> Entry:
-    known = entries(kind)
-    if name not in known:
-        hint = suggest(name, list(known))
+    """The entry ``name`` of ``kind``; `UnknownName` (with a did-you-mean) when there is none."""
+    table = _table(kind)
+    found = table.get(name)
+    if found is None:
+        known = sorted(table)
+        hint = suggest(str(name), known)
         maybe = f"did you mean {' or '.join(repr(h) for h in hint)}? " if hint else ""
-        raise UnknownName(f"unknown {kind} {name!r}; {maybe}known {kind}s: {', '.join(known) or '(none)'}")
-    return known[name]
+        noun = _KINDS[kind].noun or kind
+        raise UnknownName(
+            f"unknown {noun} {name!r}; {maybe}known {_KINDS[kind].plural}: {', '.join(known) or '(none)'}"
+        )
+    return found
 
 
 def get(kind: str, name: str) -> Any:
@@ -152,3 +229,67 @@ def build(kind: str, name: str, **args: Any) -> Any:
     except AttributeError:  # frozen or slotted objects carry their own spec
         pass
     return obj
+
+
+def describe(found: Entry) -> str:
+    """A one-line description of an entry: the one it was registered with, else the loaded
+    object's ``description`` or the first line of its docstring. An entry that cannot be
+    imported says so (a missing optional dependency must not hide the other entries)."""
+    if found.description:
+        return found.description
+    try:
+        obj = found.load()
+    except Exception as exc:  # noqa: BLE001 - shown to the user, never raised
+        return f"cannot import ({type(exc).__name__}: {exc})"
+    text = getattr(obj, "description", None)
+    if not isinstance(text, str) or not text:
+        text = (getattr(obj, "__doc__", None) or "").strip()
+    return text.splitlines()[0] if text else ""
+
+
+class _View(Mapping[str, Any]):
+    """A read-only mapping of one kind's names to their (loaded) objects, always current."""
+
+    def __init__(self, kind: str) -> None:
+        _check_kind(kind)
+        self._kind = kind
+
+    def __getitem__(self, name: str) -> Any:
+        if name not in _table(self._kind):
+            raise KeyError(name)
+        return get(self._kind, name)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(names(self._kind))
+
+    def __len__(self) -> int:
+        return len(_table(self._kind))
+
+    def __repr__(self) -> str:
+        return f"<registry view of {self._kind} entries: {', '.join(self)}>"
+
+
+def view(kind: str) -> Mapping[str, Any]:
+    """A live, read-only ``{name: object}`` mapping of ``kind`` (objects are loaded on access)."""
+    return _View(kind)
+
+
+def kind_named(text: str) -> str:
+    """The kind ``text`` names, singular or plural (``syntax``, ``syntaxes``); a ValueError
+    listing the kinds otherwise."""
+    for kind, info in _KINDS.items():
+        if text.lower() in (kind, info.plural):
+            return kind
+    hint = suggest(text, [*KINDS, *(k.plural for k in _KINDS.values())])
+    maybe = f"did you mean {hint[0]!r}? " if hint else ""
+    raise ValueError(f"unknown registry kind {text!r}; {maybe}known kinds: {', '.join(KINDS)}")
+
+
+def catalog(kinds: tuple[str, ...] = KINDS) -> dict[str, list[dict[str, str]]]:
+    """``{kind: [{"name", "description", "source"}, ...]}`` for each of ``kinds``, names sorted:
+    what ``vabench list`` prints. Descriptions may import lazy entries (see `describe`)."""
+    out: dict[str, list[dict[str, str]]] = {}
+    for kind in kinds:
+        out[kind] = [{"name": name, "description": describe(found), "source": found.source}
+                     for name, found in entries(kind).items()]
+    return out

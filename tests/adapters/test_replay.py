@@ -37,7 +37,7 @@ def test_missing_arguments_are_listed():
 
 def test_bad_syntax_convention_and_file(tmp_path):
     path = write(tmp_path, [{"id": 1, "text": "x"}])
-    with pytest.raises(ValueError, match="unknown syntax"):
+    with pytest.raises(ValueError, match="unknown answer syntax .xml.; known syntaxes: .*tuples"):
         ReplayAdapter(path=path, syntax="xml", convention="unit")
     with pytest.raises(ValueError, match="known conventions"):
         ReplayAdapter(path=path, syntax="tuples", convention="inches")

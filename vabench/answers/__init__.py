@@ -3,49 +3,59 @@
 ``parse(text, syntax=..., convention=..., width=..., height=..., task=...)`` reads one of
 the answer syntaxes of SPEC §1 and decodes coordinates through the named `Convention`.
 It never raises on any text: unreadable answers come back with a status and a reason.
+
+Syntaxes are looked up in `vabench.registry` (kind ``syntax``). A syntax of your own is a
+function ``find(text) -> list[Aid]`` returning every box or point list in the text, in order,
+with raw pairs as written; register it with ``registry.register("syntax", NAME, find)`` or the
+``vabench.syntaxes`` entry point, and `parse` (and so every run) reads it. Choosing the final
+aid, refusals and decoding through the convention stay here.
 """
 
 from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
+from typing import Any
 
+from .. import registry
 from ..answer import Answer
 from ..conventions import Convention
-from . import _fsd, _json, _molmo, _tuples
 from ._choice import parse_choice
 from ._common import Aid, answer_section, resolve, strip_think
 
-__all__ = ["SYNTAXES", "TASKS", "parse"]
+__all__ = ["Aid", "SYNTAXES", "TASKS", "parse"]  # noqa: F822 - SYNTAXES: __getattr__
 
-_FINDERS: dict[str, Callable[[str], list[Aid]]] = {
-    "fsd": _fsd.find,
-    "tuples": _tuples.find,
-    "json": _json.find,
-    "molmo": _molmo.find,
-    "gemini": _json.find,  # same keys and lists; its [y, x] order is the yx1000 convention's job
-}
-#: Answer syntaxes `parse` reads.
-SYNTAXES: tuple[str, ...] = (*_FINDERS, "choice")
 #: Tasks `parse` reads answers for.
 TASKS: tuple[str, ...] = ("point", "trace", "choice")
 
 
+def __getattr__(name: str) -> Any:
+    """``SYNTAXES``: every registered answer syntax, built-in or not (read when asked, so a
+    syntax registered later is listed too)."""
+    if name == "SYNTAXES":
+        return tuple(registry.names("syntax"))
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 def _check(
     syntax: str, task: str, convention: str | Convention, width: float, height: float
-) -> Convention:
-    if syntax not in SYNTAXES:
-        raise ValueError(f"unknown answer syntax {syntax!r}; known syntaxes: {', '.join(SYNTAXES)}")
+) -> tuple[registry.Entry, Convention]:
+    found = registry.entry("syntax", syntax)  # UnknownName (a ValueError) lists the known ones
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; known tasks: {', '.join(TASKS)}")
     conv = Convention.named(convention)
-    if syntax == "choice" or task == "choice":
-        return conv  # no coordinates to decode: the image size is not needed
+    if _reads_choice(found) or task == "choice":
+        return found, conv  # no coordinates to decode: the image size is not needed
     for name, value in (("width", width), ("height", height)):
         if not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0):
             raise ValueError(f"image {name} must be a positive number of pixels, got {value!r}")
-    return conv
+    return found, conv
+
+
+def _reads_choice(found: registry.Entry) -> bool:
+    """True for a syntax that names an option (called as ``(text, choices, letters)``)."""
+    return found.info.get("reads") == "choice"
 
 
 def parse(
@@ -66,7 +76,7 @@ def parse(
     ``ValueError`` only for an unknown syntax, task or convention or a bad image size
     (``TypeError`` for something that is not text).
     """
-    conv = _check(syntax, task, convention, width, height)
+    found, conv = _check(syntax, task, convention, width, height)
     if isinstance(text, bytes):
         text = text.decode("utf-8", errors="replace")
     if text is not None and not isinstance(text, str):
@@ -77,9 +87,11 @@ def parse(
     if not body.strip():
         return Answer.failure("empty", "only <think> content, no answer after it")
     section = answer_section(body)
-    if syntax == "choice" or task == "choice":
+    if _reads_choice(found):
+        return found.load()(body if section is None else section, choices, letters)
+    if task == "choice":
         return parse_choice(body if section is None else section, choices, letters)
-    aids = _FINDERS[syntax](body if section is None else section)
+    aids = list(found.load()(body if section is None else section))
     return resolve(
         aids,
         task=task,
