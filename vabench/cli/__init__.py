@@ -22,6 +22,7 @@ COMMANDS: dict[str, str] = {
     "score": "score",
     "suites": "suites",
     "models": "models",
+    "list": "list",
     "validate": "validate",
     "synth": "synth",
     "train": "train",
