@@ -108,3 +108,21 @@ def test_an_entry_point_preset_drives_the_openai_adapter(reg, monkeypatch):
                     instruction="go")
     fmt = adapter.output_format(sample)
     assert (fmt.syntax, type(fmt.convention)) == ("xy", Permille)
+
+
+def test_the_documented_syntax_and_convention_work_as_written(reg):
+    """docs/bring-your-own-model.md §3, run as written on that page."""
+    import re
+    from pathlib import Path
+
+    doc = (Path(__file__).parents[2] / "docs" / "bring-your-own-model.md").read_text()
+    section = doc.split("## 3.", 1)[1]
+    code = re.search(r"```python\n(.*?)```", section, flags=re.S).group(1)
+    namespace: dict = {}
+    exec(compile(code, "bring-your-own-model.md", "exec"), namespace)  # noqa: S102 - the page's own example
+    reg.register("syntax", "xy", namespace["find_xy"], description="x=.. y=.. pairs")
+    reg.register("convention", "permille", namespace["Permille"]("permille"))
+    a = parse("x=2500 y=5000", syntax="xy", convention="permille", width=400, height=300, task="point")
+    np.testing.assert_allclose(a.points, [[100, 150]])
+    toml = re.search(r"```toml\n(.*?)```", section, flags=re.S).group(1)
+    assert all(f'"{reg.entry_point_group(k)}"' in toml for k in ("syntax", "convention", "preset"))
