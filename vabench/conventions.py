@@ -80,6 +80,8 @@ class Convention:
 
     def with_params(self, name: str, **params: Any) -> Convention:
         """This convention under ``name`` with ``params`` checked against ``accepts``."""
+        if not params and name == self.name and not self.params:
+            return self  # the common case, on every parse that names its convention
         if params and not self.accepts:
             raise ValueError(f"convention {name!r} takes no parameters, got {sorted(params)}")
         unknown = set(params) - self.accepts
