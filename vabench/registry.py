@@ -201,9 +201,16 @@ def suggest(name: str, known: list[str]) -> list[str]:
 
 
 def entry(kind: str, name: str) -> Entry:
-    """The entry ``name`` of ``kind``; `UnknownName` (with a did-you-mean) when there is none."""
-    table = _table(kind)
-    found = table.get(name)
+    """The entry ``name`` of ``kind``; `UnknownName` (with a did-you-mean) when there is none.
+
+    Entry points are read only for a name not registered otherwise (they never replace one), so
+    looking up a built-in does not pay for scanning the installed distributions."""
+    _check_kind(kind)
+    _load_builtins(kind)
+    found = _REGISTRY[kind].get(name)
+    if found is None:
+        table = _table(kind)
+        found = table.get(name)
     if found is None:
         known = sorted(table)
         hint = suggest(str(name), known)

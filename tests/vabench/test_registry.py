@@ -146,7 +146,7 @@ def test_concurrent_first_lookups_wait_for_the_builtins(reg, monkeypatch):
     assert errors == []
 
 
-def test_naming_a_convention_or_parsing_imports_neither_suites_nor_adapters():
+def test_naming_a_convention_or_parsing_imports_neither_suites_nor_adapters_nor_entry_points():
     code = (
         "import sys, vabench\n"
         "light = {'vabench.registry', 'vabench._builtins', 'vabench.answers', 'vabench.suites', 'vabench.adapters'}\n"
@@ -155,7 +155,8 @@ def test_naming_a_convention_or_parsing_imports_neither_suites_nor_adapters():
         "a = parse('[[5, 5]]', syntax='json', convention=vabench.Convention.named('unit'), width=4, height=2,"
         " task='point')\n"
         "assert a.points.tolist() == [[20.0, 10.0]], a\n"
-        "heavy = {'vabench.suites', 'vabench.protocols', 'vabench.adapters', 'vabench.runner'}\n"
+        "heavy = {'vabench.suites', 'vabench.protocols', 'vabench.adapters', 'vabench.runner',"
+        " 'importlib.metadata'}  # built-in names need no scan of the installed entry points\n"
         "assert not heavy & set(sys.modules), sorted(heavy & set(sys.modules))\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
