@@ -103,14 +103,13 @@ def test_entry_point_adapter_example(plugin_dir):
     np.testing.assert_allclose(trace[[0, -1]], [[20, 15], [31.5, 7.5]])
 
 
-@pytest.mark.skipif(__import__("importlib").util.find_spec("vabench.cli.run") is None, reason="vabench run not in tree")
 def test_entry_point_adapter_runs_through_the_cli(plugin_dir, tmp_path):
     argv = _doc_command("--model brightest")
     assert argv[:2] == ["vabench", "run"]
     cmd = [sys.executable, "-m", "vabench", *argv[1:], "--limit", "3", "--out", str(tmp_path / "run"), "--quiet"]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(plugin_dir), os.environ.get("PYTHONPATH", "")])}
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=env)
-    assert proc.returncode in (0, 1, 3), proc.stderr  # 1 only while scoring (metrics) is still missing
+    assert proc.returncode == 0, proc.stderr
     recs = [json.loads(x) for x in (tmp_path / "run" / "samples.jsonl").read_text().splitlines()]
     assert len(recs) == 3 and all(r["parsed"]["status"] == "ok" for r in recs)
     header = json.loads((tmp_path / "run" / "run.json").read_text())

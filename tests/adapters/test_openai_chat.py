@@ -176,20 +176,9 @@ def _records(out):
     return [json.loads(line) for line in (out / "samples.jsonl").read_text().splitlines() if line.strip()]
 
 
-def _scoring_available() -> bool:
-    from vabench import metrics
-
-    return hasattr(metrics, "point_accuracy")
-
-
-needs_cli = pytest.mark.skipif(
-    __import__("importlib").util.find_spec("vabench.cli.run") is None, reason="vabench run is not in the tree yet"
-)
-
 _TAG = re.compile(r"Task: (.+?)\n")
 
 
-@needs_cli
 def test_cli_run_with_30_percent_transient_faults_every_sample_once(tmp_path):
     rng = __import__("random").Random(11)
     plan = [rng.choice(TRANSIENT) if rng.random() < 0.3 else "ok" for _ in range(3000)]
@@ -201,19 +190,21 @@ def test_cli_run_with_30_percent_transient_faults_every_sample_once(tmp_path):
     with fake.FakeOpenAIServer(reply=reply, faults=lambda b, n: plan[n], hang_s=1.5, retry_after=0.02) as srv:
         proc = _vabench_run(srv.url, tmp_path / "run", "--concurrency", "16", "--model-arg", "timeout=0.5",
                             "--model-arg", "backoff_base=0.01", "--model-arg", "max_retries=10")
-    assert proc.returncode in (0, 1, 3), proc.stderr
+    assert proc.returncode == 0, proc.stderr  # every transient fault was retried away
     recs = _records(tmp_path / "run")
     assert len(recs) == 100 and len({r["id"] for r in recs}) == 100
     assert all(r["raw"] and r["raw"].startswith('{"points"') for r in recs)
     assert all(r["status"] != "error" for r in recs)
-    assert sum(r.fault != "ok" for r in srv.requests) >= 20
+    # Request n meets plan[n]; the run ends with the plan's 100th "ok", so the faults met are
+    # exactly those planned before it, each retried once more.
+    n_requests = 1 + [i for i, fault in enumerate(plan) if fault == "ok"][99]
+    assert len(srv.requests) == n_requests
+    assert [r.fault for r in srv.requests] == plan[:n_requests]
+    assert sum(r.fault != "ok" for r in srv.requests) == n_requests - 100
     answered = collections.Counter(_TAG.search(fake.request_text(r.body)).group(1) for r in srv.requests if r.answered)
     assert sum(answered.values()) == 100  # each sample's answer was produced exactly once
-    if _scoring_available():
-        assert proc.returncode == 0
 
 
-@needs_cli
 def test_cli_permanent_faults_end_partial_and_resume_retries_them(tmp_path):
     fake = fake_server_module()
     failing = {"on": True}
@@ -226,9 +217,8 @@ def test_cli_permanent_faults_end_partial_and_resume_retries_them(tmp_path):
         recs = _records(tmp_path / "run")
         errors = [r for r in recs if r["status"] == "error" and "HTTP 400" in (r.get("reason") or "")]
         assert len(errors) == 10 and len(recs) == 100
-        if _scoring_available():
-            assert first.returncode == 3
-            assert __import__("json").loads((tmp_path / "run" / "run.json").read_text())["status"] == "partial"
+        assert first.returncode == 3, first.stderr  # EXIT_PARTIAL: the HTTP 400s are recorded errors
+        assert __import__("json").loads((tmp_path / "run" / "run.json").read_text())["status"] == "partial"
         failing["on"] = False
         n_before = len(srv.requests)
         second = _vabench_run(srv.url, tmp_path / "run", "--concurrency", "4")
@@ -237,11 +227,10 @@ def test_cli_permanent_faults_end_partial_and_resume_retries_them(tmp_path):
     assert len(latest) == 100
     assert not any("HTTP 400" in (r.get("reason") or "") for r in latest.values())
     assert len(srv.requests) - n_before == 10  # only the failed ones were asked again; the rest came from the log
-    if _scoring_available():
-        assert second.returncode == 0
+    assert second.returncode == 0, second.stderr
+    assert __import__("json").loads((tmp_path / "run" / "run.json").read_text())["status"] == "complete"
 
 
-@needs_cli
 def test_cli_api_key_never_reaches_disk_or_logs(tmp_path):
     key = "sk-vabench-CLI-RECOGNISABLE-51d2e8"
     fake = fake_server_module()
@@ -249,7 +238,11 @@ def test_cli_api_key_never_reaches_disk_or_logs(tmp_path):
         proc = _vabench_run(srv.url, tmp_path / "run", "--limit", "5", "--model-arg", "api_key_env=VB_TEST_KEY",
                             "--model-arg", "backoff_base=0.01", env={"VB_TEST_KEY": key})
     assert {r.headers.get("authorization") for r in srv.requests} == {f"Bearer {key}"}
-    assert "VB_TEST_KEY" in proc.stdout + proc.stderr or (tmp_path / "run" / "samples.jsonl").read_text().count("VB_TEST_KEY")
+    assert proc.returncode == 3, proc.stderr  # the 401 is not retried: one recorded error, a partial run
+    hint = "The server rejected the credentials; put a valid key in the environment variable VB_TEST_KEY."
+    assert hint in proc.stderr  # the message names where the key comes from, never the key
+    errors = [r for r in _records(tmp_path / "run") if r["status"] == "error"]
+    assert len(errors) == 1 and errors[0]["reason"].endswith("HTTP 401 Unauthorized: injected 401. " + hint)
     assert key not in proc.stdout and key not in proc.stderr
     for folder in (tmp_path / "run", os.environ["VABENCH_CACHE_DIR"]):
         for root, _, files in os.walk(folder):
