@@ -43,7 +43,6 @@ def _run(cmd, **kw) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope="module")
 def dists(tmp_path_factory) -> Path:
-    pytest.importorskip("build", reason="the test extra installs `build`")
     import setuptools
 
     if int(setuptools.__version__.split(".")[0]) < 77:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import importlib.util
 import io
 
 import numpy as np
@@ -101,8 +100,6 @@ def test_prompt_request_and_parse_round_trip(size):
     fmt = adapter.output_format(s)
     assert (fmt.syntax, fmt.convention.name) == ("fsd", "padded1000")
     assert pred.text == answer
-    if importlib.util.find_spec("vabench.answers") is None:
-        pytest.skip("vabench.answers (answer parsing, another issue) is not in the tree yet")
     from vabench.answers import parse
 
     parsed = parse(pred.text, syntax="fsd", convention="padded1000", width=w, height=h, task="point")
@@ -129,8 +126,6 @@ def test_no_backend_says_how_to_provide_one():
 
 
 def test_cli_run_fsd_without_backend_exits_2(capsys):
-    if importlib.util.find_spec("vabench.cli.run") is None:
-        pytest.skip("vabench run (the runner issue) is not in the tree yet")
     from vabench.cli import main
 
     assert main(["run", "--model", "fsd"]) == 2

@@ -6,12 +6,8 @@ import asyncio
 
 import pytest
 from _helpers import sample
-
-pytest.importorskip("torch")
-pytest.importorskip("transformers")
-
-from vabench.adapters._llava_local import VICUNA_V1_SYSTEM, LlavaLocal, vicuna_v1_prompt  # noqa: E402
-from vabench.adapters.fsd import FSDAdapter  # noqa: E402
+from vabench.adapters._llava_local import VICUNA_V1_SYSTEM, LlavaLocal, vicuna_v1_prompt
+from vabench.adapters.fsd import FSDAdapter
 
 from vabench.errors import UsageError  # noqa: E402
 

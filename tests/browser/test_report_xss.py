@@ -37,8 +37,8 @@ def _chromium() -> str | None:
 
 def _dump_dom(page, tmp_path) -> str:
     exe = _chromium()
-    if exe is None:
-        pytest.skip("no chromium binary on PATH (apt-get install -y chromium, or set VABENCH_CHROMIUM)")
+    # .ci/run installs chromium, so its absence is a failure to fix, not a reason to skip.
+    assert exe is not None, "no chromium binary on PATH: apt-get install -y chromium, or set VABENCH_CHROMIUM"
     cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
            "--disable-component-update", "--disable-sync", "--no-first-run",
            f"--user-data-dir={tmp_path / 'chromium-profile'}", "--dump-dom", page.resolve().as_uri()]

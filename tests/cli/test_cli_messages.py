@@ -12,6 +12,13 @@ from _cli_fixtures import point_suite, trace_suite
 from vabench.cli import main
 
 
+def _hide_the_gpu(monkeypatch) -> None:
+    """Make torch report no CUDA device, so the "no GPU" message is checked on GPU machines too."""
+    import torch
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+
+
 def _cli(capsys, *argv: str) -> tuple[int, str, str]:
     code = main(list(argv))
     out, err = capsys.readouterr()
@@ -19,13 +26,8 @@ def _cli(capsys, *argv: str) -> tuple[int, str, str]:
 
 
 @pytest.mark.parametrize("model_arg", ["checkpoint=/nope", "device=cuda"])
-def test_a_model_that_cannot_be_built_fails_once_before_the_run(tmp_path, capsys, model_arg):
-    pytest.importorskip("torch")
-    if model_arg == "device=cuda":
-        import torch
-
-        if torch.cuda.is_available():
-            pytest.skip("this machine has a GPU")
+def test_a_model_that_cannot_be_built_fails_once_before_the_run(tmp_path, capsys, monkeypatch, model_arg):
+    _hide_the_gpu(monkeypatch)
     suite = trace_suite(tmp_path / "t")
     code, _, err = _cli(capsys, "run", "--model", "dinov2-predictor", "--model-arg", model_arg, "--suite", str(suite),
                         "--out", str(tmp_path / "run"), "--quiet")
@@ -117,7 +119,6 @@ def test_a_closed_pipe_ends_quietly(tmp_path):
 
 
 def test_a_checkpoint_folder_that_cannot_load_fails_once_before_the_run(tmp_path, capsys):
-    pytest.importorskip("transformers")
     bad = tmp_path / "ckpt"
     bad.mkdir()
     (bad / "config.json").write_text("{}")  # a folder that looks like a checkpoint, but holds no model
@@ -129,11 +130,8 @@ def test_a_checkpoint_folder_that_cannot_load_fails_once_before_the_run(tmp_path
     assert not (tmp_path / "run").exists()
 
 
-def test_an_in_process_model_on_a_missing_gpu_fails_once_before_the_run(tmp_path, capsys):
-    torch = pytest.importorskip("torch")
-    pytest.importorskip("transformers")
-    if torch.cuda.is_available():
-        pytest.skip("this machine has a GPU")
+def test_an_in_process_model_on_a_missing_gpu_fails_once_before_the_run(tmp_path, capsys, monkeypatch):
+    _hide_the_gpu(monkeypatch)
     ckpt = tmp_path / "ckpt"
     ckpt.mkdir()
     (ckpt / "config.json").write_text("{}")

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from _cli_fixtures import MINI, trace_suite
+from _cli_fixtures import trace_suite
 
 from vabench.cli import main
 
@@ -62,8 +62,6 @@ def test_leaderboard_announces_the_gallery(trace_run, tmp_path, capsys):
 
 
 def test_run_execute_prints_the_exec_summary(tmp_path, capsys):
-    if not (MINI / "mini-point" / "annotations.jsonl").is_file():
-        pytest.skip("needs the bundled mini suites (depth and intrinsics)")
     code, out, _ = _cli(capsys, "run", "--model", "oracle", "--suite", "mini-point", "--limit", "2", "--execute",
                         "--out", str(tmp_path / "run"), "--quiet")
     assert code == 0

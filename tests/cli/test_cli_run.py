@@ -32,8 +32,6 @@ def test_oracle_reaches_every_best_value(tmp_path, mini_suites):
 
 
 def test_default_suites_are_announced(tmp_path, mini_suites):
-    if not mini_suites[0].startswith("mini-"):
-        pytest.skip("needs the bundled mini suites")
     proc = vabench("run", "--model", "center", "--limit", "2", "--out", "run", "--quiet", cwd=tmp_path)
     assert "suites: mini-point, mini-spatial, mini-trace" in proc.stderr
     assert header(tmp_path / "run")["limit"] == 2 and len(lines(tmp_path / "run")) == 6
@@ -203,8 +201,6 @@ def test_ctrl_c_stops_cleanly_keeping_what_finished(tmp_path, three_suites):
 
 
 def test_demo_and_models(tmp_path, mini_suites):
-    if not mini_suites[0].startswith("mini-"):
-        pytest.skip("needs the bundled mini suites")
     proc = vabench("demo", "--out", "demo", "--limit", "5", "--quiet", cwd=tmp_path)
     for model in ("oracle", "center", "random"):
         assert header(tmp_path / "demo" / model)["status"] == "complete"

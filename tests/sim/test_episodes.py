@@ -1,22 +1,17 @@
 """Closed-loop episodes in MuJoCo: determinism, the oracle succeeds, a reversed trace fails, and
-success is read from the physics state. Skipped only where the [sim] extra is not installed."""
+success is read from the physics state. The test command installs the [sim] extra, so a missing
+mujoco or gymnasium-robotics is a failure here, not a skip."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 
 import numpy as np
 import pytest
+from vabench.adapters.baselines import OracleAdapter
 
-# Not importorskip: importing mujoco here would fix its GL backend before vabench picks OSMesa.
-if importlib.util.find_spec("mujoco") is None or importlib.util.find_spec("gymnasium_robotics") is None:
-    pytest.skip("the [sim] extra is not installed: pip install 'vabench[sim]'", allow_module_level=True)
-
-from vabench.adapters.baselines import OracleAdapter  # noqa: E402
-
-from vabench.cli import main  # noqa: E402
-from vabench.sim import World, check_place, episode_seed, make_task, run_episode  # noqa: E402
+from vabench.cli import main
+from vabench.sim import World, check_place, episode_seed, make_task, run_episode
 
 pytestmark = pytest.mark.slow
 

@@ -6,13 +6,11 @@ import io
 
 import numpy as np
 import pytest
+import torch
+from PIL import Image, ImageDraw
+from vabench.adapters.dinov2_predictor import PredictorConfig
 
-torch = pytest.importorskip("torch")
-
-from PIL import Image, ImageDraw  # noqa: E402
-from vabench.adapters.dinov2_predictor import PredictorConfig  # noqa: E402
-
-from vabench import ImageRef, Region, Sample  # noqa: E402
+from vabench import ImageRef, Region, Sample
 
 COLOURS = {"red": (220, 30, 30), "blue": (30, 60, 220), "green": (30, 180, 60)}
 

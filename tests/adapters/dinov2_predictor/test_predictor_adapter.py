@@ -96,10 +96,10 @@ def test_shipped_trace_checkpoint_beats_center_on_mini_trace():
     from vabench.adapters.dinov2_predictor import shipped_checkpoint
     from vabench.adapters.dinov2_predictor.evaluate import center_pixels, sample_scores
 
-    if shipped_checkpoint("trace") is None:
-        pytest.skip("no shipped trace checkpoint")
-    suites = pytest.importorskip("vabench.suites")
-    samples = suites.load_suite("mini-trace").samples[:24]
+    from vabench.suites import load_suite
+
+    assert shipped_checkpoint("trace") is not None, "adapters/dinov2_predictor/checkpoints/trace/ must ship"
+    samples = load_suite("mini-trace").samples[:24]
     adapter = DinoV2PredictorAdapter()
     assert "trace" in adapter.tasks
     preds = [p.answer.trace for p in asyncio.run(adapter.predict_batch(samples))]

@@ -5,13 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import tokenizers
 import torch
 import torch.nn.functional as F
-
-transformers = pytest.importorskip("transformers")
-tokenizers = pytest.importorskip("tokenizers")
-
-from vabench.adapters.dinov2_predictor import (  # noqa: E402
+import transformers
+from vabench.adapters.dinov2_predictor import (
     DinoV2Predictor,
     PredictorConfig,
     TrainConfig,

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from vabench.answers import parse
 
@@ -64,15 +66,8 @@ def test_real_match_choice():
     assert _choice("A or B, hard to say.").status == "malformed"
 
 
-def test_real_match_choice_path_never_raises():
-    from hypothesis import given
-    from hypothesis import strategies as st
-
-
-    @given(st.text(max_size=120) | st.sampled_from(["(B)", "<Answer>C</Answer>", "<think>", "A B C"]))
-    def check(text):
-        ans = _choice(text)
-        assert ans.status in {"ok", "empty", "malformed", "refused"}
-        assert (ans.choice is not None) == ans.ok
-
-    check()
+@given(st.text(max_size=120) | st.sampled_from(["(B)", "<Answer>C</Answer>", "<think>", "A B C"]))
+def test_real_match_choice_path_never_raises(text):
+    ans = _choice(text)
+    assert ans.status in {"ok", "empty", "malformed", "refused"}
+    assert (ans.choice is not None) == ans.ok

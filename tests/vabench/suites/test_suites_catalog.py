@@ -123,12 +123,9 @@ def test_suites_cli_lists_everything(tmp_path, build, capsys):
     assert "cv-bench" in text and "published at https://huggingface.co/datasets/wentao-yuan/where2place" in text
 
 
-@pytest.mark.skipif(not MINI.is_dir(), reason="annotations/mini/ not generated yet (vabench.synth lands separately)")
 @pytest.mark.parametrize("name, task, size", [("mini-point", "point", 100), ("mini-trace", "trace", 100),
                                               ("mini-spatial", "choice", 200)])
 def test_bundled_mini_suites(name, task, size, tmp_path):
-    if not (MINI / name).is_dir():
-        pytest.skip(f"annotations/mini/{name} not generated yet")
     suite = load_suite(name)
     assert (suite.name, suite.task, len(suite)) == (name, task, size)
     assert all(s.suite == name for s in suite.samples)

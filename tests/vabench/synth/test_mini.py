@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -54,7 +53,6 @@ def test_generator_reproduces_the_committed_spatial_suite(tmp_path, manifest):
     assert folder_hash(out) == manifest["suites"]["mini-spatial"]["sha256"]
 
 
-@pytest.mark.skipif(importlib.util.find_spec("vabench.cli.validate") is None, reason="vabench validate not available")
 def test_vabench_validate_accepts_the_bundled_suites(capsys):
     from vabench.cli import main
 
