@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import json
 import math
-import re
 
 import numpy as np
 import pytest
 from _cli_fixtures import header, lines, vabench
+from _robopoint_reference import reference_accuracy
 from PIL import Image, ImageDraw, ImageFilter
 
 W, H = 640, 480
@@ -45,49 +45,11 @@ def make_where2place(root):
                                          "tuples, i.e. [(x1, y1), (x2, y2), ...]"}) + "\n")
 
 
-# -- the independent reference of RoboPoint's rules (SPEC §5), written with plain loops -------------
-class Skip(Exception):
-    """RoboPoint's parser raised: the question is skipped."""
-
-
-def robopoint_reference_points(text):
-    pts = []
-    for body in re.findall(r"\(([-+]?\d+\.?\d*(?:,\s*[-+]?\d+\.?\d*)*?)\)", text):
-        nums = [s.strip() for s in body.split(",")]
-        vals = [float(s) if "." in s else int(s) for s in nums]
-        if len(vals) == 2:
-            if "." in nums[0] or "." in nums[1]:  # either number a fraction: both scaled, truncated
-                vals = [int(vals[0] * 640), int(vals[1] * 480)]
-            pts.append((vals[0], vals[1]))
-        elif len(vals) == 4:
-            if "." in nums[0]:  # the first number decides for a box
-                vals = [int(vals[0] * 640), int(vals[1] * 480), int(vals[2] * 640), int(vals[3] * 480)]
-            if any(isinstance(v, float) for v in vals):
-                raise Skip(text)  # slicing pixels with a fraction fails
-            x0, y0, x1, y1 = vals
-            for y in range(max(y0, 0), min(y1, 480)):
-                for x in range(max(x0, 0), min(x1, 640)):
-                    pts.append((x, y))
-    return pts
-
-
 def robopoint_reference(mask_files):
-    scores = []
-    for (text, _), path in zip(ANSWERS, mask_files, strict=True):
-        grey = np.array(Image.open(path)) / 255.0
-        try:
-            pts = robopoint_reference_points(text)
-        except Skip:
-            continue
-        if not pts:
-            scores.append(0.0)
-            continue
-        total = 0.0
-        for x, y in pts:
-            if 0 <= x < grey.shape[1] and 0 <= y < grey.shape[0]:
-                total += grey[y, x]
-        scores.append(total / len(pts))
-    return 100.0 * sum(scores) / len(scores), len(scores)
+    """RoboPoint's printed accuracy and the questions it counted, from the reference rebuilt from
+    its summarize_vqa.py (tests/fixtures/_robopoint_reference.py), masks read as its script reads them."""
+    greys = [(np.array(Image.open(path)) / 255.0).tolist() for path in mask_files]
+    return reference_accuracy([text for text, _ in ANSWERS], greys)
 
 
 def principled_reference(mask_files):
