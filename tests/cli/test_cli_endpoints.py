@@ -59,7 +59,12 @@ def test_a_server_asking_for_a_days_wait_ends_the_run_at_once(tmp_path):
     assert len(recs) == 8 and all(r["status"] == "error" and r["retryable"] is True for r in recs)
     assert all("86400" in r["reason"] for r in recs)
     assert sent <= 4  # only the requests already in flight reached the server
-    assert "max_retry_after" in proc.stderr or "Retry-After" in proc.stderr
+    # Those that reached it were refused by max_retry_after; the breaker then closed the endpoint for the rest.
+    too_long = "the server asked to wait 86400s, longer than max_retry_after=60s. Try again later (--resume) or raise max_retry_after."
+    closed = "gave up: every endpoint is closed past this request's retry budget ("
+    assert sum(r["reason"].endswith(too_long) for r in recs) == sent
+    assert sum(r["reason"].startswith(closed) for r in recs) == 8 - sent
+    assert too_long in proc.stderr and closed in proc.stderr
 
 
 def test_cached_answers_are_reported_on_the_console(tmp_path):
@@ -84,8 +89,14 @@ def test_credentials_in_urls_and_arguments_never_reach_the_run_folder(tmp_path):
     assert secret.lower() not in (proc.stdout + proc.stderr).lower()
 
 
-@pytest.mark.parametrize("arg", ["retry_budget=-1", "give_up_after=inf", "max_retry_after=nan"])
-def test_unbounded_wait_options_are_refused(tmp_path, arg):
+_NOT_FINITE = "backoff_base, backoff_cap, max_retry_after and retry_budget must be finite and not negative"
+
+
+@pytest.mark.parametrize(("arg", "message"), [
+    ("retry_budget=-1", _NOT_FINITE),
+    ("give_up_after=inf", "give_up_after must be a positive number of seconds, got inf"),
+    ("max_retry_after=nan", _NOT_FINITE),
+])
+def test_unbounded_wait_options_are_refused(tmp_path, arg, message):
     proc = _run(tmp_path, "http://127.0.0.1:9/v1", "--model-arg", arg, check=2)
-    assert "vabench run: error:" in proc.stderr and "Traceback" not in proc.stderr
-    assert "finite" in proc.stderr or "positive" in proc.stderr  # refused as unbounded, not as unknown
+    assert proc.stderr == f"vabench run: error: openai: {message}\n"  # refused as unbounded, not as unknown

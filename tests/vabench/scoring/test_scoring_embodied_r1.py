@@ -141,14 +141,21 @@ def test_trace_answers_rmse_mae_and_drops_as_embodied_r1_computes_them(tmp_path)
     assert len(A.TRACES) >= 40 and 8 <= len(A.TRACES) - valid
 
 
+_NONFINITE_POINT = ("a NaN or infinite point makes Embodied-R1's RMSE NaN or inf and its average with it; "
+                    "vabench leaves the sample out instead")
+_OVERFLOW = "Embodied-R1's RMSE overflows to inf and its average with it; vabench leaves the sample out"
+
+
 def test_traces_embodied_r1_keeps_with_an_infinite_average_are_dropped_and_say_so(tmp_path):
     samples = _trace_samples(len(A.TRACES_NONFINITE))
     image = Image.open(io.BytesIO(_png())).convert("RGB")
-    for sample, raw in zip(samples, A.TRACES_NONFINITE, strict=True):
+    why = [_NONFINITE_POINT, _NONFINITE_POINT, _OVERFLOW]  # NaN, Infinity, 1e200 (finite, squared to inf)
+    for sample, raw, because in zip(samples, A.TRACES_NONFINITE, why, strict=True):
         outcome, theirs = ref.vabench_trace(raw, A.GT_TRACE, image.copy(), sample.id, tmp_path)
         assert outcome == "kept" and not math.isfinite(theirs["rmse"])  # its average would be NaN / inf
         mine = _ours(sample, raw)
-        assert not mine.counted and ("NaN" in mine.reason or "inf" in mine.reason), mine.reason
+        assert not mine.counted
+        assert mine.reason == f"dropped: {because}: Embodied-R1's script drops the sample"
 
 
 def test_embodied_r1_reads_the_raw_text_not_vabenchs_parse():
