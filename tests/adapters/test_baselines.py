@@ -6,7 +6,6 @@ from __future__ import annotations
 import asyncio
 import json
 import math
-import time
 
 import numpy as np
 import pytest
@@ -169,11 +168,15 @@ def test_center():
     assert answer(c, choice()) == "A"
 
 
-def test_delay_and_injected_failures(tmp_path):
-    slow = OracleAdapter(delay_s=0.05)
-    t0 = time.perf_counter()
-    answer(slow, choice())
-    assert time.perf_counter() - t0 >= 0.05
+def test_delay_and_injected_failures(tmp_path, monkeypatch):
+    waits = []
+
+    async def sleep(seconds):
+        waits.append(seconds)
+
+    monkeypatch.setattr(asyncio, "sleep", sleep)  # the wait asked for, not the clock, so load cannot matter
+    assert answer(OracleAdapter(delay_s=0.05), choice()) == "C" and waits == [0.05]
+    assert answer(OracleAdapter(), choice()) == "C" and waits == [0.05]  # no delay: no wait
     fail = tmp_path / "fail.txt"
     o = OracleAdapter(fail_file=str(fail))
     assert answer(o, choice()) == "C"  # no file yet: nothing fails
