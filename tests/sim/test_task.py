@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from vabench.sim import DIRECTIONS, MOVERS, goal_spot, make_task, relation_holds, wilson_interval
@@ -33,8 +33,7 @@ def test_layout_is_valid(seed):
 @given(seeds)
 def test_start_does_not_already_satisfy_the_goal(seed):
     t = make_task(seed)
-    if t.family != "place":
-        return
+    assume(t.family == "place")
     m, r = t.objects[t.mover], t.objects[t.reference]
     start = np.array([*m.xy, 0.0])
     assert not relation_holds(t, start, np.array([*r.xy, 0.0]), touching_ref=False)

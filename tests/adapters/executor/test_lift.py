@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from executor_scenes import H, K, W, table_scene
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from vabench.adapters.executor import (
     ExecutorError,
@@ -49,8 +49,7 @@ def test_straight_trace_over_flat_table_lifts_to_a_straight_segment(x0, y0, step
     # Pixel centres, so the depth read is the plane's exact depth (1/z is linear in u, v).
     uv = np.array([x0 + 0.5, y0 + 0.5]) + np.arange(t)[:, None] * np.array(step, dtype=float)
     uv = uv[(uv[:, 0] > 2) & (uv[:, 0] < W - 2) & (uv[:, 1] > 2) & (uv[:, 1] < H - 2)]
-    if len(uv) < 3 or step == (0, 0):
-        return
+    assume(len(uv) >= 3 and step != (0, 0))
     res = lift_trace(uv, TABLE.depth, K)
     p0, p1 = res.xyz[0], res.xyz[-1]
     seg = (p1 - p0) / np.linalg.norm(p1 - p0)

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 from executor_scenes import K, table_scene
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from vabench.adapters.executor import (
     TOP_DOWN,
@@ -31,8 +31,7 @@ def _spread(xyz: np.ndarray) -> bool:
 @given(xyz=paths, extra=st.integers(0, 60))
 def test_densify_passes_through_every_waypoint(xyz, extra):
     xyz = np.array(xyz)
-    if not _spread(xyz):
-        return
+    assume(_spread(xyz))
     n = len(xyz) + extra
     out = densify(xyz, n=n)
     assert out.shape == (n, 3)
@@ -51,8 +50,7 @@ def test_densify_passes_through_every_waypoint(xyz, extra):
 @given(xyz=paths, spacing=st.floats(0.01, 0.5))
 def test_densify_with_a_spacing(xyz, spacing):
     xyz = np.array(xyz)
-    if not _spread(xyz):
-        return
+    assume(_spread(xyz))
     out = densify(xyz, spacing_m=spacing)
     chords = np.linalg.norm(np.diff(xyz, axis=0), axis=1)
     assert len(out) == int(np.ceil(chords / spacing).clip(min=1).sum()) + 1
