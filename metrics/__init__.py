@@ -3,16 +3,17 @@
 Points (``point_accuracy``, ``box_points``, ``box_hit_fraction``, ``box_grey_mean``), traces
 (``trace_errors`` and its pieces, ``trace_errors_embodied_r1``), multiple choice
 (``match_choice``), judge replies (``parse_judge_score``) and confidence intervals
-(``bootstrap_ci``, ``paired_bootstrap``). ``METRICS`` says, for every metric name, which
-direction is better and its range.
+(``bootstrap_ci``, ``paired_bootstrap``), summary blocks (``mean_block``, ``ratio_block``,
+``rate_block``: the one builder of ``{value, ci_low, ci_high, n}``), and ``METRICS``
+(`metrics.catalog`): every metric a run's summary can hold, as logged, with its unit,
+direction, range and the step that writes it.
 """
 
 from ._info import MetricInfo
-from .choice import INFO as _CHOICE_INFO
+from .blocks import mean_block, rate_block, ratio_block, wilson_interval
+from .catalog import METRICS, metric_info
 from .choice import match_choice
-from .judge import INFO as _JUDGE_INFO
 from .judge import parse_judge_score
-from .points import INFO as _POINT_INFO
 from .points import (
     SummedArea,
     box_grey_mean,
@@ -22,7 +23,6 @@ from .points import (
     summed_area,
 )
 from .stats import bootstrap_ci, paired_bootstrap
-from .traces import INFO as _TRACE_INFO
 from .traces import (
     discrete_frechet,
     hausdorff,
@@ -30,8 +30,6 @@ from .traces import (
     trace_errors,
     trace_errors_embodied_r1,
 )
-
-METRICS: dict[str, MetricInfo] = {**_POINT_INFO, **_TRACE_INFO, **_CHOICE_INFO, **_JUDGE_INFO}
 
 __all__ = [
     "METRICS",
@@ -44,11 +42,16 @@ __all__ = [
     "discrete_frechet",
     "hausdorff",
     "match_choice",
+    "mean_block",
+    "metric_info",
     "paired_bootstrap",
     "parse_judge_score",
     "point_accuracy",
+    "rate_block",
+    "ratio_block",
     "resample_trace",
     "summed_area",
     "trace_errors",
     "trace_errors_embodied_r1",
+    "wilson_interval",
 ]

@@ -37,16 +37,12 @@ import unicodedata
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from ._info import MetricInfo
+from .catalog import METRICS
 
 __all__ = ["INFO", "match_choice"]
 
-INFO = {
-    "choice_accuracy": MetricInfo(
-        "choice_accuracy", True, 0.0, 1.0, "fraction",
-        "fraction of questions whose reply names exactly the correct option",
-    ),
-}
+#: The logged metrics choice matching feeds (views of the one table, `metrics.catalog.METRICS`).
+INFO = {name: METRICS[name] for name in ("accuracy", "item_accuracy")}
 
 _AMBIG = object()  # a reply (or declaration) that names more than one option, or a wrong one
 _WEAK_LETTERS = frozenset("AIai")  # also an article / pronoun in running text

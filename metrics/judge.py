@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import re
 
-from ._info import MetricInfo
+from .catalog import METRICS
 
 __all__ = ["INFO", "parse_judge_score"]
 
-INFO = {
-    "gpt_score": MetricInfo("gpt_score", True, 1.0, 10.0, "score", "judge's 1-10 trace score, unscored replies excluded"),
-}
+#: The logged metrics judge scores become (views of the one table, `metrics.catalog.METRICS`).
+INFO = {name: METRICS[name] for name in ("gpt_score",)}
 
 _NUM = r"([-+]?\d+(?:\.\d+)?)"
 _SCORE = re.compile(

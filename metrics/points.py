@@ -18,7 +18,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ._info import MetricInfo
+from .catalog import METRICS
 
 __all__ = [
     "INFO",
@@ -30,20 +30,8 @@ __all__ = [
     "summed_area",
 ]
 
-INFO = {
-    "accuracy": MetricInfo(
-        "accuracy", True, 0.0, 1.0, "fraction",
-        "fraction of predicted points inside the ground-truth region (0 for no points)",
-    ),
-    "dense_accuracy": MetricInfo(
-        "dense_accuracy", True, 0.0, 1.0, "fraction",
-        "fraction of a predicted box's pixels inside the ground-truth region",
-    ),
-    "soft_accuracy": MetricInfo(
-        "soft_accuracy", True, 0.0, 1.0, "fraction",
-        "mean mask grey level (0-1) over the predicted pixels (RoboPoint's soft score)",
-    ),
-}
+#: The logged metrics point accuracy feeds (views of the one table, `metrics.catalog.METRICS`).
+INFO = {name: METRICS[name] for name in ("accuracy",)}
 
 
 def _as_points(points: Any) -> np.ndarray:

@@ -13,7 +13,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ._info import MetricInfo
+from .catalog import METRICS
 
 
 def _pairwise(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -30,15 +30,8 @@ __all__ = [
     "trace_errors_embodied_r1",
 ]
 
-_INF = float("inf")
-INFO = {
-    "mae": MetricInfo("mae", False, 0.0, _INF, "distance", "mean per-point Euclidean error, 1000x1000 space"),
-    "rmse": MetricInfo("rmse", False, 0.0, _INF, "distance", "root mean squared per-point error, 1000x1000 space"),
-    "dfd": MetricInfo("dfd", False, 0.0, _INF, "distance", "discrete Frechet distance between the curves"),
-    "hausdorff": MetricInfo("hausdorff", False, 0.0, _INF, "distance", "symmetric Hausdorff distance between the curves"),
-    "start": MetricInfo("start", False, 0.0, _INF, "distance", "distance between the start points"),
-    "end": MetricInfo("end", False, 0.0, _INF, "distance", "distance between the end points"),
-}
+#: The logged metrics the trace errors become (views of the one table, `metrics.catalog.METRICS`).
+INFO = {name: METRICS[name] for name in ("mae", "rmse", "dfd", "hausdorff", "start", "end")}
 
 
 def _as_trace(trace: Any, what: str) -> np.ndarray:

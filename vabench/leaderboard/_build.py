@@ -69,7 +69,7 @@ def _bounds(col: Col) -> tuple[float, float] | None:
     from vabench import metrics
 
     info = metrics.METRICS.get(col.metric) if col.kind == "metric" else None
-    if info is None or info.unit != "score" or not np.isfinite(info.high):
+    if info is None or info.unit != "1-10":
         return None
     return (info.low * col.scale, info.high * col.scale)
 

@@ -1,5 +1,8 @@
 """Suite summaries: per-sample metrics → ``summary[suite][metric] = {value, ci_low, ci_high, n}``.
 
+Blocks come from `metrics.blocks`, the one builder every step uses; each metric name is one
+of `metrics.METRICS`.
+
 Records are anything with the attributes ``suite``, ``id``, ``task``, ``status`` (``ok``,
 ``parse_failure``, ``error``), ``metrics`` (dict), ``counted`` (bool), ``group`` and
 ``subtask`` (or None) — the run log's `Record` is one. Values are computed over records
@@ -9,10 +12,8 @@ sorted by id, so the result does not depend on the order samples finished in.
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from typing import Any
-
-import numpy as np
 
 from vabench import metrics
 
@@ -21,50 +22,15 @@ from ..protocols import Protocol
 __all__ = ["TRACE_METRICS", "metric_block", "ratio_block", "summarize", "summarize_suite", "breakdown", "count_statuses",
            "suite_counts"]
 
-#: Trace metrics in the order they are reported (extra keys a metric returns follow).
-TRACE_METRICS = ("mae", "rmse", "dfd", "hausdorff", "start", "end")
-N_BOOT = 2000
+#: Trace metrics in the order they are reported (the table's order; extra keys a metric returns follow).
+TRACE_METRICS = tuple(m.name for m in metrics.METRICS.values() if "run:trace" in m.emitted_by and m.unit == "1000-space")
+N_BOOT = metrics.blocks.N_BOOT
 
-
-def _block(value: float | None, low: float | None, high: float | None, n: int) -> dict[str, Any]:
-    def r(v: float | None) -> float | None:
-        return None if v is None else float(v)
-
-    return {"value": r(value), "ci_low": r(low), "ci_high": r(high), "n": int(n)}
-
-
-def metric_block(values: Sequence[float] | np.ndarray, *, level: float = 0.95, seed: int = 0,
-                 n_boot: int = N_BOOT) -> dict[str, Any]:
-    """``{"value": mean, "ci_low", "ci_high", "n"}`` with a bootstrap interval of the mean;
-    the building block for any summary metric (others add e.g. ``gpt_score`` with it)."""
-    arr = np.asarray(values, dtype=np.float64).reshape(-1)
-    if arr.size == 0:
-        return _block(None, None, None, 0)
-    mean = float(arr.mean())
-    if arr.size == 1 or np.all(arr == arr[0]):
-        return _block(mean, mean, mean, arr.size)
-    low, high = metrics.bootstrap_ci(arr, level=level, n=n_boot, seed=seed)
-    return _block(mean, low, high, arr.size)
-
-
-def ratio_block(hits: Sequence[float], totals: Sequence[float], *, scale: float = 100.0,
-                level: float = 0.95, seed: int = 0, n_boot: int = N_BOOT) -> dict[str, Any]:
-    """``scale · Σhits / Σtotals`` (a micro average) with a bootstrap interval over samples."""
-    h = np.asarray(hits, dtype=np.float64)
-    t = np.asarray(totals, dtype=np.float64)
-    if h.size == 0 or t.sum() <= 0:
-        return _block(None, None, None, int(h.size))
-    value = scale * h.sum() / t.sum()
-    rng = np.random.default_rng(seed)
-    ratios = []
-    for start in range(0, n_boot, 250):  # bounded memory for large suites
-        idx = rng.integers(0, h.size, size=(min(250, n_boot - start), h.size))
-        ht, tt = h[idx].sum(axis=1), t[idx].sum(axis=1)
-        ratios.append(np.divide(ht, tt, out=np.full_like(ht, np.nan), where=tt > 0))
-    boot = scale * np.concatenate(ratios)
-    boot = boot[np.isfinite(boot)]
-    alpha = (1.0 - level) / 2.0
-    return _block(value, float(np.quantile(boot, alpha)), float(np.quantile(boot, 1 - alpha)), int(h.size))
+#: One summary block: the mean with its bootstrap interval (`metrics.mean_block`), kept under
+#: this name for the judge, the executor and plugins that add their own metrics to a run.
+metric_block = metrics.mean_block
+#: A micro average ``scale · Σhits / Σtotals`` with its bootstrap interval (`metrics.ratio_block`).
+ratio_block = metrics.ratio_block
 
 
 def _sorted(records: Iterable[Any]) -> list[Any]:
