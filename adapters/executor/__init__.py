@@ -18,6 +18,7 @@ from ._camera import (
     surface_normals,
 )
 from ._doing import (
+    EXECUTION_INFO,
     EXECUTION_METRICS,
     DoingOptions,
     Scene,
@@ -49,6 +50,7 @@ __all__ = [
     "clearance",
     "transform",
     "waypoints",
+    "EXECUTION_INFO",
     "EXECUTION_METRICS",
     "DoingOptions",
     "Scene",

@@ -7,20 +7,22 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from vabench.metrics import METRICS, MetricInfo, mean_block
+from vabench.metrics.catalog import EXEC_PREFIX
 
 from ._camera import ExecutorError, as_intrinsics, back_project, depth_at, project, read_depth
 from ._lift import affordance_target, lift_trace, path_length
 from ._path import clearance, densify
 
-__all__ = ["DoingOptions", "Scene", "EXECUTION_METRICS", "gt_target", "has_scene", "doing_score", "summarize"]
+__all__ = ["DoingOptions", "Scene", "EXECUTION_INFO", "EXECUTION_METRICS", "gt_target", "has_scene", "doing_score", "summarize"]
 
-#: Metric name → (direction, range): what each summary number means.
+#: The executor's metrics, by their name in ``doing_score`` rows, as the one table declares them.
+EXECUTION_INFO: dict[str, MetricInfo] = {
+    m.name.removeprefix(EXEC_PREFIX): m for m in METRICS.values() if "execute" in m.emitted_by
+}
+#: Metric name → (direction, range): the same entries in the shape older callers read.
 EXECUTION_METRICS: dict[str, tuple[str, str]] = {
-    "end_error_m": ("lower", "[0, inf) metres; over executed samples"),
-    "success": ("higher", "[0, 100] % of samples ending within the threshold; failures count 0"),
-    "min_clearance_m": ("higher", "(-inf, inf) metres; negative = path inside an obstacle; traces only"),
-    "path_ratio": ("lower", "[1, inf) path length / straight-line length; traces only"),
-    "executed": ("higher", "[0, 100] % of samples whose answer could be executed"),
+    k: (m.direction, f"{m.range_text} {m.unit}; {m.doc}") for k, m in EXECUTION_INFO.items()
 }
 
 
@@ -173,26 +175,15 @@ def doing_score(sample: Any, answer: Any, scene: Scene, opts: DoingOptions | Non
     return row
 
 
-def _ci(values: np.ndarray) -> tuple[float | None, float | None]:
-    try:
-        from vabench.metrics.stats import bootstrap_ci
-    except ImportError:  # the statistics module is optional for the executor
-        return None, None
-    return bootstrap_ci(values)
-
-
 def summarize(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Suite-level ``{metric: {value, ci_low, ci_high, n}}`` from ``doing_score`` rows (NaN left out)."""
+    """Suite-level ``{metric: {value, ci_low, ci_high, n}}`` from ``doing_score`` rows in the
+    order given (callers pass them sorted by sample id); NaN and missing values are left out."""
     out: dict[str, dict[str, Any]] = {}
-    for name in EXECUTION_METRICS:
+    for name in EXECUTION_INFO:
         if name == "executed":
             vals = np.array([100.0 if r["executed"] else 0.0 for r in rows])
         else:
             vals = np.array([r[name] for r in rows if r.get(name) is not None], dtype=np.float64)
             vals = vals[np.isfinite(vals)]
-        if not vals.size:
-            out[name] = {"value": None, "ci_low": None, "ci_high": None, "n": 0}
-            continue
-        low, high = _ci(vals)
-        out[name] = {"value": float(vals.mean()), "ci_low": low, "ci_high": high, "n": int(vals.size)}
+        out[name] = mean_block(vals)
     return out

@@ -9,14 +9,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from vabench.metrics.catalog import EXEC_PREFIX as METRIC_PREFIX
+
 from . import EXIT_FAILED, EXIT_OK, EXIT_PARTIAL, UsageError
 
 __all__ = ["HELP", "add_arguments", "run", "execute_run", "print_execution", "read_intrinsics", "METRIC_PREFIX"]
 
 HELP = "execute visual aids in 3D: a run's doing score (end error, success, clearance), or waypoints for one answer"
 
-#: Execution metrics sit beside the suite's other metrics as ``exec_<name>``.
-METRIC_PREFIX = "exec_"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -220,7 +220,7 @@ def execute_run(run_dir: str | Path, threshold_m: float = 0.05, min_range: float
 
 
 def _add_to_header(run_dir: Path, summary: dict[str, Any], opts: Any) -> None:
-    from vabench.adapters.executor import EXECUTION_METRICS
+    from vabench.adapters.executor import EXECUTION_INFO
     from vabench.runner import update_header
 
     blocks = {suite: {METRIC_PREFIX + k: v for k, v in m.items()} for suite, m in summary.items()}
@@ -229,7 +229,7 @@ def _add_to_header(run_dir: Path, summary: dict[str, Any], opts: Any) -> None:
         "min_range_m": opts.min_range,
         "samples": opts.samples,
         "end_zone_m": opts.end_zone_m,
-        "metrics": {METRIC_PREFIX + k: {"better": d, "range": r} for k, (d, r) in EXECUTION_METRICS.items()},
+        "metrics": {m.name: m.to_json() for m in EXECUTION_INFO.values()},
     }
     update_header(run_dir, summary=blocks, execution=execution)
 
