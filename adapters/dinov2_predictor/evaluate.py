@@ -1,7 +1,8 @@
 """Batched inference and scoring of the predictor on samples (validation, the CLI's test report).
 
-Scores follow SPEC §4: trace MAE / RMSE per sample in the 1000x1000 space (``metrics``), the
-suite score being the mean over samples; point accuracy = fraction of points in the region.
+Scores follow SPEC §4 and are named and scaled as a run logs them (`metrics.METRICS`): trace
+``mae`` / ``rmse`` per sample in the 1000x1000 space, point ``accuracy`` = percent of points in
+the region; the suite score is the mean over samples, in the run log's summary block.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import torch
+from vabench.metrics import mean_block, trace_errors
 
 from vabench.sample import Sample
 
@@ -67,29 +69,15 @@ def center_pixels(sample: Sample, n: int = 8) -> np.ndarray:
     return np.tile([sample.width / 2.0, sample.height / 2.0], (n, 1))
 
 
-def _trace_errors(gt: np.ndarray, pred: np.ndarray, width: float, height: float) -> dict[str, float]:
-    try:
-        from vabench.metrics import trace_errors
-    except ImportError:
-        from vabench.metrics.traces import trace_errors
-    return trace_errors(gt, pred, width, height)
-
-
 def sample_scores(samples: Sequence[Sample], preds: Sequence[np.ndarray], task: str) -> dict[str, np.ndarray]:
-    """Per-sample scores: ``mae`` and ``rmse`` (trace, 1000 space) or ``accuracy`` (point, 0-1)."""
+    """Per-sample scores: ``mae`` and ``rmse`` (trace, 1000 space) or ``accuracy`` (point, 0-100)."""
     if task == "trace":
-        errs = [_trace_errors(s.trace, p, s.width, s.height) for s, p in zip(samples, preds, strict=True)]
+        errs = [trace_errors(s.trace, p, s.width, s.height) for s, p in zip(samples, preds, strict=True)]
         return {k: np.array([e[k] for e in errs]) for k in ("mae", "rmse")}
-    acc = [float(np.mean(s.region.contains(p))) for s, p in zip(samples, preds, strict=True)]
+    acc = [100.0 * float(np.mean(s.region.contains(p))) for s, p in zip(samples, preds, strict=True)]
     return {"accuracy": np.array(acc)}
 
 
-def summarize(scores: dict[str, np.ndarray], seed: int = 0) -> dict[str, dict[str, float]]:
-    """Mean and percentile-bootstrap 95% interval of each per-sample score."""
-    from vabench.metrics.stats import bootstrap_ci
-
-    out = {}
-    for name, values in scores.items():
-        low, high = bootstrap_ci(values, seed=seed)
-        out[name] = {"mean": float(np.mean(values)), "ci95": [round(low, 3), round(high, 3)], "n": int(len(values))}
-    return out
+def summarize(scores: dict[str, np.ndarray], seed: int = 0) -> dict[str, dict[str, float | int | None]]:
+    """The run log's summary block (mean, 95% bootstrap interval, n) of each per-sample score."""
+    return {name: mean_block(values, seed=seed) for name, values in scores.items()}

@@ -110,7 +110,7 @@ def _test_report(model: Any, task: str, suite: str, seed: int) -> dict[str, Any]
 def _print_report(report: dict[str, Any]) -> None:
     print(f"\n{report['suite']} ({report['n']} items), mean [95% bootstrap CI]:")
     for who in ("model", "center"):
-        cells = [f"{k} {v['mean']:.2f} [{v['ci95'][0]:.2f}, {v['ci95'][1]:.2f}]" for k, v in report[who].items()]
+        cells = [f"{k} {v['value']:.2f} [{v['ci_low']:.2f}, {v['ci_high']:.2f}]" for k, v in report[who].items()]
         print(f"  {'dinov2-predictor' if who == 'model' else 'center':18s} " + "   ".join(cells))
     if "mae_reduction_vs_center" in report:
         print("  " + compared_to_center(report["mae_reduction_vs_center"]))

@@ -30,10 +30,10 @@ def test_train_command_writes_a_documented_checkpoint(tmp_path, fake_suites, cap
     assert test["suite"] == "fake-test" and test["n"] == 6
     for who in ("model", "center"):
         for metric in ("mae", "rmse"):
-            low, high = test[who][metric]["ci95"]
-            assert low <= test[who][metric]["mean"] <= high
+            block = test[who][metric]
+            assert block["ci_low"] <= block["value"] <= block["ci_high"] and block["n"] == 6
     assert test["mae_reduction_vs_center"] == pytest.approx(
-        1 - test["model"]["mae"]["mean"] / test["center"]["mae"]["mean"], abs=1e-4
+        1 - test["model"]["mae"]["value"] / test["center"]["mae"]["value"], abs=1e-4
     )
     assert load_checkpoint(out).config.task == "trace"
     captured = capsys.readouterr()

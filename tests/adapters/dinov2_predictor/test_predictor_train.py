@@ -42,7 +42,7 @@ def test_training_is_reproducible_and_seed_dependent(tiny_config, trace_samples)
 def test_point_task_learns_points_inside_boxes(tiny_config, point_samples):
     result = train(point_samples, tiny_config.replace(task="point"), _options(epochs=1))
     assert set(result.validation) == {"val_accuracy"}
-    assert 0.0 <= result.validation["val_accuracy"] <= 1.0
+    assert 0.0 <= result.validation["val_accuracy"] <= 100.0  # percent, as a run logs accuracy
 
 
 def test_training_fails_clearly_without_items_of_the_task(tiny_config, point_samples):
