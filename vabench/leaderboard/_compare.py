@@ -18,7 +18,8 @@ __all__ = ["Difference", "compare_runs", "format_comparison", "PAIRED_METRICS"]
 
 #: Per-sample metrics compared, by task (``gpt_score`` comes from ``judge.jsonl`` when both have it).
 PAIRED_METRICS = {"point": ("accuracy",), "choice": ("accuracy",),
-                  "trace": ("mae", "rmse", "dfd", "hausdorff", "start", "end", "gpt_score")}
+                  "trace": (*(m.name for m in metrics.METRICS.values() if "run:trace" in m.emitted_by
+                              and m.unit == "1000-space"), "gpt_score")}
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,8 @@ import re
 from dataclasses import dataclass, field
 from typing import Literal
 
+from vabench.metrics import METRICS
+
 __all__ = ["Col", "TableSpec", "PAPER_TABLES", "SPATIAL_SUBTASKS", "norm", "fail_cols", "TRACE_COLS"]
 
 ColKind = Literal["metric", "fail", "error", "unscored", "avg", "rank"]
@@ -18,7 +20,10 @@ def norm(text: object) -> str:
 
 @dataclass(frozen=True)
 class Col:
-    """A table column: a metric of one suite (and subtask), or a rate pooled over ``suites``."""
+    """A table column: a metric of one suite (and subtask), or a rate pooled over ``suites``.
+
+    ``higher`` ranks it; left out, a metric column takes its direction from `metrics.METRICS`
+    (higher for columns of other kinds and metrics the table does not know)."""
 
     key: str
     label: str
@@ -26,10 +31,15 @@ class Col:
     metric: str = "accuracy"
     subtask: str | None = None
     kind: ColKind = "metric"
-    higher: bool | None = True
+    higher: bool | None | Literal["table"] = "table"
     digits: int = 2
     suites: tuple[str, ...] = ()
     scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.higher == "table":
+            info = METRICS.get(self.metric) if self.kind == "metric" else None
+            object.__setattr__(self, "higher", True if info is None else info.higher_is_better)
 
 
 @dataclass(frozen=True)
@@ -59,10 +69,10 @@ def fail_cols(*suites: str, judged: bool = False) -> tuple[Col, ...]:
 
 def TRACE_COLS(suite: str, extra: bool = False) -> tuple[Col, ...]:  # noqa: N802 (reads like a constant)
     """RMSE, MAE (and DFD, end error when ``extra``) and GPT score of a trace suite."""
-    cols = [Col("rmse", "RMSE", suite, "rmse", higher=False), Col("mae", "MAE", suite, "mae", higher=False)]
+    cols = [Col("rmse", "RMSE", suite, "rmse"), Col("mae", "MAE", suite, "mae")]
     if extra:
-        cols += [Col("dfd", "DFD", suite, "dfd", higher=False), Col("end", "end error", suite, "end", higher=False)]
-    cols.append(Col("gpt_score", "GPT score", suite, "gpt_score", higher=True))
+        cols += [Col("dfd", "DFD", suite, "dfd"), Col("end", "end error", suite, "end")]
+    cols.append(Col("gpt_score", "GPT score", suite, "gpt_score"))
     return tuple(cols)
 
 
