@@ -229,8 +229,8 @@ def judge_run(
     spread: dict[str, float | None] = {}
     for suite in wanted:
         srows = [r for r in rows if r["suite"] == suite]
-        scores = [r["score"] for r in srows if r["score"] is not None]
-        summary[suite] = {"gpt_score": metric_block(scores)}
+        scored = [r for r in srows if r["score"] is not None]  # unscored replies are no value, not zero
+        summary[suite] = {"gpt_score": metric_block([r["score"] for r in scored], ids=[r["id"] for r in scored])}
         counts[suite] = _counts(srows, no_trace.get(suite, 0))
         spreads = [r["spread"] for r in srows if r["spread"] is not None]
         spread[suite] = float(np.mean(spreads)) if spreads else None
