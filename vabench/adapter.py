@@ -10,18 +10,21 @@ client.
 from __future__ import annotations
 
 import asyncio
+import functools
+import inspect
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+from ._secrets import redact_value
 from .answer import Answer
 from .conventions import Convention
 from .errors import AdapterError
 from .registry import Spec
 from .sample import Sample
 
-__all__ = ["Adapter", "AdapterError", "OutputFormat", "Prediction"]
+__all__ = ["Adapter", "AdapterError", "OutputFormat", "Prediction", "default_args"]
 
 
 @dataclass(frozen=True)
@@ -67,8 +70,31 @@ class Adapter(ABC):
     io_bound: ClassVar[bool] = False
     #: One line on what the adapter needs to run (shown by ``vabench models``).
     requires: ClassVar[str] = "nothing"
-    #: Set by the registry: the name and arguments this adapter was built with.
-    spec: Spec | None = None
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "__init__" in cls.__dict__:
+            cls.__init__ = _recording(cls.__dict__["__init__"])  # type: ignore[method-assign]
+
+    @property
+    def spec(self) -> Spec | None:
+        """The name and arguments this adapter was built with, so a run log can rebuild it.
+
+        The registry sets it when it builds an adapter by name. An adapter constructed directly
+        (``CenterAdapter(seed=1)``) reports the name its class is registered under (else the
+        class name) and the arguments its constructor was called with, secrets redacted, so a
+        run started from Python resumes with ``vabench run --model NAME`` and vice versa.
+        """
+        given = self.__dict__.get("_spec")
+        if given is not None:
+            return given
+        args = self.__dict__.get("_init_args")
+        if args is None:  # constructed without running __init__
+            return None
+        return Spec("adapter", _registered_name(type(self)), dict(args))
+
+    @spec.setter
+    def spec(self, value: Spec | None) -> None:
+        self.__dict__["_spec"] = value
 
     def supports(self, sample: Sample) -> bool:
         return sample.task in self.tasks
@@ -97,3 +123,70 @@ class Adapter(ABC):
 
     async def aclose(self) -> None:  # noqa: B027 - optional hook, a no-op by default
         """Release connections or models."""
+
+
+def _recording(init: Any) -> Any:
+    """Wrap a subclass's ``__init__`` so the outermost call records its arguments by name."""
+    signature = inspect.signature(init)
+
+    @functools.wraps(init)
+    def __init__(self: Adapter, *args: Any, **kwargs: Any) -> None:
+        if "_init_args" not in self.__dict__:  # a subclass's super().__init__(...) does not overwrite
+            try:
+                bound = signature.bind(self, *args, **kwargs)
+            except TypeError:  # the call itself is wrong: let __init__ say so
+                pass
+            else:
+                self.__dict__["_init_args"] = redact_value(_named(bound))
+        init(self, *args, **kwargs)
+
+    return __init__
+
+
+def _named(bound: inspect.BoundArguments) -> dict[str, Any]:
+    """The arguments of a call by name: ``**kwargs`` flattened, ``*args`` kept as a list."""
+    out: dict[str, Any] = {}
+    for i, (name, value) in enumerate(bound.arguments.items()):
+        if i == 0:  # self
+            continue
+        kind = bound.signature.parameters[name].kind
+        if kind is inspect.Parameter.VAR_KEYWORD:
+            out.update(value)
+        elif kind is inspect.Parameter.VAR_POSITIONAL:
+            if value:
+                out[f"*{name}"] = list(value)
+        else:
+            out[name] = value
+    return out
+
+
+def _registered_name(cls: type) -> str:
+    """The name ``cls`` is registered under as an adapter (lazy entries are matched by their
+    ``"module:attr"`` text, never imported here); the class name when it is not registered."""
+    from . import registry
+
+    target = f"{cls.__module__}:{cls.__qualname__}"
+    for name, entry in registry.entries("adapter").items():
+        if entry.target is cls or entry.target == target:
+            return name
+    return cls.__name__
+
+
+def default_args(factory: Any) -> dict[str, Any]:
+    """The keyword defaults of an adapter factory (a class or function): what an argument left
+    out stands for, so ``{}`` and ``{"seed": 0}`` are known to build the same adapter. A class
+    whose ``__init__`` passes ``**kwargs`` on to its base also gets the base's defaults."""
+    inits = [c.__dict__["__init__"] for c in factory.__mro__ if "__init__" in c.__dict__] \
+        if isinstance(factory, type) else [factory]
+    out: dict[str, Any] = {}
+    for init in inits:
+        try:
+            params = inspect.signature(init).parameters.values()
+        except (TypeError, ValueError):
+            break
+        for p in params:
+            if p.default is not inspect.Parameter.empty and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY):
+                out.setdefault(p.name, p.default)
+        if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
+            break
+    return out

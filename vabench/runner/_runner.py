@@ -4,6 +4,7 @@ score each answer as it arrives, append it to the run log, and write the header.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import signal
 import sys
@@ -13,8 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .. import registry
 from .._version import __version__
-from ..adapter import Adapter, AdapterError, Prediction
+from ..adapter import Adapter, AdapterError, Prediction, default_args
 from ..protocols import Protocol
 from ..sample import Sample
 from ._header import git_revision, now_iso, redact
@@ -94,20 +96,32 @@ def _jsonable(value: Any) -> Any:
     return json.loads(json.dumps(value, default=str))
 
 
-def _identity(block: dict[str, Any]) -> tuple[str, dict[str, Any]]:
-    args = {k: v for k, v in (block.get("args") or {}).items() if k != "cache"}
-    return block.get("name", ""), args
+def _identity(block: dict[str, Any], defaults: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """Model name and effective arguments: one left out counts as its default, so a run of
+    ``CenterAdapter()`` (args ``{}``) and one of ``--model center`` (``{"seed": 0}``) match."""
+    args = {**defaults, **(block.get("args") or {})}
+    return block.get("name", ""), {k: v for k, v in args.items() if k != "cache"}
 
 
-def _check_resumable(old: dict[str, Any], new: dict[str, Any], run_dir: Path) -> None:
+def _defaults(adapter: Adapter) -> dict[str, Any]:
+    """The JSON form of the defaults of the factory that builds ``adapter`` by its spec's name."""
+    factory: Any = type(adapter)
+    if adapter.spec is not None:
+        with contextlib.suppress(Exception):  # a name no longer registered: the class's own defaults
+            factory = registry.get("adapter", adapter.spec.name)
+    return _jsonable(redact(default_args(factory)))
+
+
+def _check_resumable(old: dict[str, Any], new: dict[str, Any], run_dir: Path, defaults: dict[str, Any]) -> None:
     hint = f"use --out NEW_DIR for a new run, or --overwrite to replace {run_dir}"
-    if _identity(old.get("adapter", {})) != _identity(new["adapter"]):
-        o, n = _identity(old.get("adapter", {})), _identity(new["adapter"])
+    if _identity(old.get("adapter", {}), defaults) != _identity(new["adapter"], defaults):
+        o, n = _identity(old.get("adapter", {}), defaults), _identity(new["adapter"], defaults)
         if o[0] == n[0]:  # same model, other arguments: name just what changed
             changed = "; ".join(f"{k}={o[1].get(k)!r} then, {k}={n[1].get(k)!r} now"
                                 for k in sorted(set(o[1]) | set(n[1])) if o[1].get(k) != n[1].get(k))
             raise SetupError(f"{run_dir} holds a run of model {o[0]!r} with other arguments ({changed}); "
                              f"its answers came from the old ones, so it cannot be resumed: {hint}")
+        o, n = _identity(old.get("adapter", {}), {}), _identity(new["adapter"], {})  # as recorded: other models
         raise SetupError(f"{run_dir} holds a run of model {o[0]!r} {o[1]}; this command asks for {n[0]!r} {n[1]}; {hint}")
     old_p, new_p = old.get("protocol", {}).get("name"), new["protocol"]["name"]
     if old_p != new_p:
@@ -335,7 +349,7 @@ def execute(
         "status": "running",
     }
     if old is not None:
-        _check_resumable(old, header, run_dir)
+        _check_resumable(old, header, run_dir, _defaults(adapter))
         names = {s["name"] for s in suite_entries}
         header["suites"] = [s for s in old.get("suites", []) if s["name"] not in names] + suite_entries
         header["started_at"] = old.get("started_at", header["started_at"])
