@@ -19,8 +19,10 @@ class Record:
     """One line of ``samples.jsonl``: a sample's answer, how it parsed, and what it scored.
 
     ``status``: ``ok`` (scored), ``parse_failure`` (the answer could not be read; scored per
-    protocol) or ``error`` (the request or scoring failed; retried on resume). ``extra`` keeps
-    fields this version does not know, so rewriting a log never drops them.
+    protocol) or ``error``: the request failed (asked again on resume), or, with ``stage:
+    "scoring"`` (`scoring_failed`), the answer came back but reading or scoring it crashed (its
+    answer kept; scored again on resume and by ``vabench score``, never asked again). ``extra``
+    keeps fields this version does not know, so rewriting a log never drops them.
     """
 
     suite: str
@@ -43,6 +45,11 @@ class Record:
     @property
     def key(self) -> tuple[str, str]:
         return (self.suite, self.id)
+
+    @property
+    def scoring_failed(self) -> bool:
+        """An error of reading or scoring the model's answer, not of asking for it."""
+        return self.status == "error" and self.extra.get("stage") == "scoring"
 
     @property
     def answer(self) -> Answer | None:

@@ -6,7 +6,6 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-from ..answer import Answer
 from ..protocols import Protocol, get_protocol
 from ._header import now_iso
 from ._log import (
@@ -14,7 +13,6 @@ from ._log import (
     HEADER_NAME,
     SAMPLES_NAME,
     Record,
-    RunLogError,
     dumps_line,
     holds_run,
     read_run,
@@ -22,11 +20,9 @@ from ._log import (
     write_text_atomic,
 )
 from ._resolve import SetupError
-from ._score import carry_derived, format_from_json, parse_text, results, scored_record
+from ._score import carry_derived, rescore_record, results
 
 __all__ = ["rescore", "write_records"]
-
-_KEEP = ("latency_s", "usage", "cached", "extra")
 
 
 def write_records(path: Path, records: list[Record]) -> None:
@@ -55,19 +51,6 @@ def _load_suites(header: dict[str, Any], data_dir: str | Path | None) -> dict[st
     return out
 
 
-def _rescore_record(rec: Record, sample: Any, protocol: Protocol, box_sampling: str | None) -> Record:
-    if rec.status == "error":
-        return rec
-    if rec.format is not None and rec.raw is not None:
-        answer = parse_text(sample, rec.raw, format_from_json(rec.format))
-    elif rec.parsed is not None:
-        answer = Answer.from_json(rec.parsed)
-    else:
-        raise RunLogError(f"record {rec.suite}/{rec.id} has neither raw text with a format nor a parsed answer")
-    kept = {k: getattr(rec, k) for k in _KEEP}
-    return scored_record(sample, answer, protocol, raw=rec.raw, fmt=rec.format, box_sampling=box_sampling, **kept)
-
-
 def rescore(
     run_dir: str | Path,
     protocol: str | Protocol,
@@ -92,7 +75,7 @@ def rescore(
         sample = samples.get(rec.suite, {}).get(rec.id)
         if sample is None:
             raise SetupError(f"sample {rec.suite}/{rec.id} of {run_dir} is not in the suite any more; re-run instead")
-        new.append(_rescore_record(rec, sample, proto, box_sampling))
+        new.append(rescore_record(rec, sample, proto, box_sampling))
     target.mkdir(parents=True, exist_ok=True)
     header = dict(run.header)
     header.pop("breakdown", None)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import json
 import signal
 import sys
 import time
@@ -16,7 +15,7 @@ from typing import Any
 
 from .. import registry
 from .._version import __version__
-from ..adapter import Adapter, AdapterError, Prediction, default_args
+from ..adapter import Adapter, default_args
 from ..protocols import Protocol
 from ..sample import Sample
 from ._header import git_revision, now_iso, redact
@@ -36,7 +35,8 @@ from ._log import (
 )
 from ._report import failure_reasons
 from ._resolve import ResolvedSuite, SetupError
-from ._score import carry_derived, error_record, format_json, parse_text, results, scored_record
+from ._score import carry_derived, results
+from ._session import Session, jsonable, to_ask
 
 __all__ = ["RunOptions", "RunResult", "execute", "adapter_block"]
 
@@ -85,15 +85,11 @@ def adapter_block(adapter: Adapter) -> dict[str, Any]:
     spec = adapter.spec
     return {
         "name": spec.name if spec else cls.__name__,
-        "args": _jsonable(redact(spec.args if spec else {})),
+        "args": jsonable(redact(spec.args if spec else {})),
         "class": f"{cls.__module__}:{cls.__qualname__}",
         "tasks": sorted(adapter.tasks),
         "box_sampling": getattr(adapter, "box_sampling", None),
     }
-
-
-def _jsonable(value: Any) -> Any:
-    return json.loads(json.dumps(value, default=str))
 
 
 def _identity(block: dict[str, Any], defaults: dict[str, Any]) -> tuple[str, dict[str, Any]]:
@@ -109,7 +105,7 @@ def _defaults(adapter: Adapter) -> dict[str, Any]:
     if adapter.spec is not None:
         with contextlib.suppress(Exception):  # a name no longer registered: the class's own defaults
             factory = registry.get("adapter", adapter.spec.name)
-    return _jsonable(redact(default_args(factory)))
+    return jsonable(redact(default_args(factory)))
 
 
 def _check_resumable(old: dict[str, Any], new: dict[str, Any], run_dir: Path, defaults: dict[str, Any]) -> None:
@@ -149,74 +145,7 @@ def _suite_entry(rs: ResolvedSuite) -> dict[str, Any]:
             "data_hash": getattr(s, "data_hash", ""), "size": len(s.samples), "task": s.task, "source": rs.source}
 
 
-class _Session:
-    """One invocation's state while samples are answered."""
-
-    def __init__(self, adapter: Adapter, protocol: Protocol, log: SampleLog, records: dict, bar: Any) -> None:
-        self.adapter, self.protocol, self.log, self.records, self.bar = adapter, protocol, log, records, bar
-        self.box_sampling = getattr(adapter, "box_sampling", None)
-        self.new = 0
-        self.failures = 0
-
-    def record(self, sample: Sample, pred: Prediction | BaseException, latency: float) -> Record:
-        timing: dict[str, Any] = {"latency_s": round(latency, 6)}
-        if isinstance(pred, BaseException):
-            extra = {"retryable": pred.retryable} if isinstance(pred, AdapterError) else {}
-            msg = str(pred) if isinstance(pred, AdapterError) else f"{type(pred).__name__}: {pred}"
-            return error_record(sample, msg, extra=extra, **timing)
-        fields = {**timing, "usage": dict(pred.usage) if pred.usage else None, "cached": bool(pred.cached)}
-        if pred.request:
-            fields["extra"] = {"request": _jsonable(dict(pred.request))}
-        if pred.answer is not None:  # structured aids: score what the log will hold
-            from ..answer import Answer
-
-            answer = Answer.from_json(pred.answer.to_json())
-            return scored_record(sample, answer, self.protocol, raw=pred.text, fmt=None,
-                                 box_sampling=self.box_sampling, **fields)
-        if pred.text is None:
-            return error_record(sample, "the adapter returned neither text nor an answer", **fields)
-        try:
-            fmt = self.adapter.output_format(sample)
-            answer = parse_text(sample, pred.text, fmt)
-        except Exception as exc:
-            return error_record(sample, f"cannot parse: {type(exc).__name__}: {exc}", raw=pred.text, **fields)
-        return scored_record(sample, answer, self.protocol, raw=pred.text, fmt=format_json(fmt),
-                             box_sampling=self.box_sampling, **fields)
-
-    async def finish(self, sample: Sample, pred: Prediction | BaseException, latency: float) -> None:
-        if self.adapter.io_bound:  # score off the event loop so other requests go out meanwhile
-            rec = await asyncio.to_thread(self.record, sample, pred, latency)
-        else:
-            rec = self.record(sample, pred, latency)
-        self.log.append(rec)
-        self.records[rec.key] = rec
-        self.new += 1
-        if rec.status != "ok":
-            self.failures += 1
-            self.bar.set_postfix_str(f"failures={self.failures}", refresh=False)
-        self.bar.update(1)
-
-    async def answer(self, batch: list[Sample]) -> None:
-        t0 = time.perf_counter()
-        preds: list[Any]
-        if len(batch) == 1:
-            try:
-                preds = [await self.adapter.predict(batch[0])]
-            except Exception as exc:
-                preds = [exc]
-        else:
-            try:
-                preds = list(await self.adapter.predict_batch(batch))
-            except Exception as exc:
-                preds = [exc] * len(batch)
-            if len(preds) != len(batch):
-                preds = [AdapterError(f"predict_batch returned {len(preds)} answers for {len(batch)} samples")] * len(batch)
-        latency = time.perf_counter() - t0
-        for sample, pred in zip(batch, preds, strict=True):
-            await self.finish(sample, pred, latency)
-
-
-async def _drive(session: _Session, pending: list[Sample], options: RunOptions) -> bool:
+async def _drive(session: Session, pending: list[Sample], options: RunOptions) -> bool:
     """Answer ``pending``; True when Ctrl-C stopped it (what finished is kept)."""
     size = max(1, int(session.adapter.batch_size or 1))
     batches = [pending[i : i + size] for i in range(0, len(pending), size)]
@@ -359,14 +288,15 @@ def execute(
         header["limit"] = _merged_limit(old.get("limit"), options.limit)
     records: dict[tuple[str, str], Record] = {r.key: r for r in old_records}
     targets = _targets(suites, adapter, options.limit)
-    pending = [s for s in targets if s.key not in records or records[s.key].status == "error"]
+    pending = [s for s in targets if to_ask(records.get(s.key))]
     if pending:
         _probe(adapter, run_dir if created else None)
     write_json_atomic(run_dir / HEADER_NAME, header)
 
     bar = _progress(len(targets), len(targets) - len(pending), options.progress, header["adapter"]["name"])
     log = SampleLog(run_dir / SAMPLES_NAME, fsync_every_s=options.fsync_every_s)
-    session = _Session(adapter, protocol, log, records, bar)
+    session = Session(adapter, protocol, log, records, bar)
+    session.rescore_failures(targets)
     t0 = time.perf_counter()
     interrupted = False
     try:
@@ -385,9 +315,9 @@ def execute(
         carry_derived(old, header)
     usage = getattr(adapter, "usage_totals", None)
     if callable(usage):
-        header["adapter"]["usage"] = _jsonable(usage())
+        header["adapter"]["usage"] = jsonable(usage())
     expected = _targets(suites, adapter, header["limit"]) if header["limit"] != options.limit else targets
-    missing = sum(1 for s in expected if s.key not in records or records[s.key].status == "error")
+    missing = sum(1 for s in expected if to_ask(records.get(s.key)))
     counts = header["counts"]
     if counts["errors"] and not counts["ok"] and not counts["parse_failures"]:
         status = "failed"
@@ -418,7 +348,7 @@ def _probe(adapter: Adapter, remove_if_fails: Path | None) -> None:
         raise
 
 
-async def _run_and_close(session: _Session, pending: list[Sample], options: RunOptions) -> bool:
+async def _run_and_close(session: Session, pending: list[Sample], options: RunOptions) -> bool:
     try:
         return await _drive(session, pending, options)
     finally:

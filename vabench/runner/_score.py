@@ -9,41 +9,27 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-from .. import answers
-from ..adapter import OutputFormat
+from ..adapter import OutputFormat, Prediction
 from ..answer import Answer
-from ..conventions import Convention
 from ..protocols import Protocol
 from ..sample import Sample
-from ..scoring import breakdown, count_statuses, score_sample, suite_counts, summarize
-from ._log import Record
+from ..scoring import (
+    breakdown,
+    count_statuses,
+    format_from_json,
+    format_json,
+    parse_text,
+    score_sample,
+    suite_counts,
+    summarize,
+)
+from ._log import Record, RunLogError
 
-__all__ = ["DERIVED_FIELDS", "carry_derived", "error_record", "format_from_json", "format_json", "parse_text",
-           "results", "scored_record"]
+__all__ = ["DERIVED_FIELDS", "SCORING_STAGE", "carry_derived", "error_record", "format_from_json", "format_json",
+           "parse_text", "rescore_record", "results", "score_record", "scoring_failure"]
 
-
-def format_json(fmt: OutputFormat) -> dict[str, Any]:
-    """``{"syntax", "convention", …params}`` of an output format, for the record."""
-    return {"syntax": fmt.syntax, "convention": fmt.convention.name, **dict(fmt.convention.params)}
-
-
-def format_from_json(data: Mapping[str, Any]) -> OutputFormat:
-    params = {k: v for k, v in data.items() if k not in ("syntax", "convention")}
-    return OutputFormat(str(data["syntax"]), Convention.named(str(data["convention"]), **params))
-
-
-def parse_text(sample: Sample, text: str | None, fmt: OutputFormat) -> Answer:
-    """Parse ``text`` as ``fmt`` for ``sample`` (never raises for a well-formed format)."""
-    return answers.parse(
-        text,
-        syntax=fmt.syntax,
-        convention=fmt.convention,
-        width=sample.width,
-        height=sample.height,
-        task=sample.task,
-        choices=sample.choices,
-        letters=sample.letters or None,
-    )
+#: The ``stage`` of an error record whose answer came back but could not be read or scored.
+SCORING_STAGE = "scoring"
 
 
 def _base(sample: Sample) -> dict[str, Any]:
@@ -57,33 +43,70 @@ def _base(sample: Sample) -> dict[str, Any]:
     }
 
 
-def scored_record(
+def score_record(
     sample: Sample,
-    answer: Answer,
+    prediction: str | Answer | Prediction,
     protocol: Protocol,
     *,
-    raw: str | None,
-    fmt: Mapping[str, Any] | None,
+    output_format: OutputFormat | Mapping[str, Any] | None = None,
+    raw: str | None = None,
     box_sampling: str | None = None,
     **fields: Any,
 ) -> Record:
-    """Score ``answer`` under ``protocol`` into a record; a scoring crash becomes an error record."""
+    """Score a model answer into a record with `vabench.scoring.score_sample`; a crash while
+    reading or scoring it (a corrupt mask, a bad GT, a parser bug) is a `scoring_failure`,
+    never the end of the run and never a reason to ask the model again."""
+    extra = {k: v for k, v in (fields.pop("extra", None) or {}).items() if k != "stage"}
     try:
-        result = score_sample(sample, answer, protocol, raw=raw, box_sampling=box_sampling)
-    except Exception as exc:  # a corrupt mask or a bad GT must not stop the run
-        return error_record(sample, f"scoring failed: {type(exc).__name__}: {exc}", raw=raw,
-                            format=dict(fmt) if fmt else None, parsed=answer.to_json(), **fields)
-    return Record(
-        **_base(sample),
-        status=result.status,
-        reason=result.reason,
-        raw=raw,
-        format=dict(fmt) if fmt else None,
-        parsed=answer.to_json(),
-        metrics=result.metrics,
-        counted=result.counted,
-        **fields,
-    )
+        result = score_sample(sample, prediction, protocol, output_format=output_format, raw=raw,
+                              box_sampling=box_sampling)
+    except Exception as exc:
+        text, answer = _stored(prediction, raw)
+        fmt = format_json(output_format) if isinstance(output_format, OutputFormat) else output_format
+        return scoring_failure(sample, f"scoring failed: {type(exc).__name__}: {exc}", raw=text,
+                               format=dict(fmt) if fmt else None,
+                               parsed=answer.to_json() if answer is not None else None, extra=extra, **fields)
+    assert result.answer is not None  # score_sample always returns what it scored
+    if extra:
+        fields["extra"] = extra
+    return Record(**_base(sample), status=result.status, reason=result.reason, raw=result.raw, format=result.format,
+                  parsed=result.answer.to_json(), metrics=result.metrics, counted=result.counted, **fields)
+
+
+def _stored(prediction: str | Answer | Prediction, raw: str | None) -> tuple[str | None, Answer | None]:
+    """The raw text and the structured answer of ``prediction``, as a record keeps them."""
+    if isinstance(prediction, Prediction):
+        return prediction.text, prediction.answer
+    if isinstance(prediction, Answer):
+        return raw, prediction
+    return prediction, None
+
+
+def scoring_failure(sample: Sample, reason: str, **fields: Any) -> Record:
+    """A record of an answer that came back but could not be read or scored: an error (it is
+    in no score) with ``stage: "scoring"`` and the model's answer kept, so a resume scores it
+    again instead of asking the model, and ``vabench score`` re-scores it once the cause is fixed."""
+    extra = {**(fields.pop("extra", None) or {}), "stage": SCORING_STAGE}
+    return Record(**_base(sample), status="error", reason=reason, counted=False, extra=extra, **fields)
+
+
+def rescore_record(rec: Record, sample: Sample, protocol: Protocol, box_sampling: str | None,
+                   output_format: OutputFormat | None = None) -> Record:
+    """``rec`` scored again from its stored answer (raw text in its recorded format, else the parsed
+    answer); ``output_format`` reads raw text whose format was never recorded. A failed request
+    is returned as it is: there is no answer to score."""
+    if rec.status == "error" and not rec.scoring_failed:
+        return rec
+    kept = {"latency_s": rec.latency_s, "usage": rec.usage, "cached": rec.cached, "extra": rec.extra}
+    if rec.raw is not None and (rec.format is not None or output_format is not None):
+        return score_record(sample, rec.raw, protocol, output_format=rec.format or output_format,
+                            box_sampling=box_sampling, **kept)
+    if rec.parsed is not None:
+        return score_record(sample, Answer.from_json(rec.parsed), protocol, raw=rec.raw, box_sampling=box_sampling,
+                            **kept)
+    if rec.scoring_failed:  # its adapter never said how to read it: only a run with the adapter can
+        return rec
+    raise RunLogError(f"record {rec.suite}/{rec.id} has neither raw text with a format nor a parsed answer")
 
 
 def error_record(sample: Sample, reason: str, **fields: Any) -> Record:

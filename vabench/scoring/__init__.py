@@ -1,13 +1,17 @@
 """Scoring: per-sample metrics under a protocol, and suite summaries with bootstrap intervals.
 
-`score_sample` wraps the pure functions of `metrics` with a `Protocol`'s choices;
+`score_sample` scores one model answer (raw text, an `Answer` or a `Prediction`) under a
+`Protocol`, wrapping the pure functions of `metrics` — the runner and re-scoring call it for
+every answer, so a notebook scores a sample exactly as a run does; `score_answer` is its step
+after parsing, and `parse_text` its parsing step;
 `summarize` turns scored records into the run log's ``summary[suite][metric]`` blocks, and
 `metric_block` builds one such block, so other scorers (the judge, the executor) can add
 their own metrics to a run with `vabench.runner.update_header`.
 """
 
+from ._reading import as_format, format_from_json, format_json, parse_text
 from ._robopoint import RoboPointParseError, robopoint_pixels
-from ._sample import SampleScore, score_sample
+from ._sample import SampleScore, score_answer, score_sample
 from ._summary import (
     TRACE_METRICS,
     breakdown,
@@ -23,12 +27,17 @@ __all__ = [
     "TRACE_METRICS",
     "RoboPointParseError",
     "SampleScore",
+    "as_format",
     "breakdown",
     "count_statuses",
+    "format_from_json",
+    "format_json",
+    "parse_text",
     "suite_counts",
     "metric_block",
     "ratio_block",
     "robopoint_pixels",
+    "score_answer",
     "score_sample",
     "summarize",
     "summarize_suite",

@@ -1,8 +1,15 @@
-"""Per-sample scoring: one `Sample` plus one `Answer` under a `Protocol` → per-sample metrics."""
+"""Per-sample scoring: one `Sample` plus a model's answer (raw text, a parsed `Answer` or an
+adapter's `Prediction`) under a `Protocol` → a `SampleScore` of per-sample metrics.
+
+Units: per-sample ``accuracy`` is in percent (0–100), as the run log records it and run
+summaries report it; the functions of `vabench.metrics` return fractions in [0, 1].
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -10,14 +17,17 @@ import numpy as np
 
 from vabench import metrics
 
+from ..adapter import OutputFormat, Prediction
 from ..answer import Answer
-from ..protocols import Protocol
+from ..conventions import Convention
+from ..protocols import Protocol, get_protocol
 from ..region import Region
 from ..sample import Sample
 from . import _embodied_r1 as er1
+from ._reading import as_format, format_json, parse_text
 from ._robopoint import RoboPointParseError, robopoint_pixels, soft_score
 
-__all__ = ["REQUIRED_TRACE_METRICS", "SampleScore", "score_sample"]
+__all__ = ["REQUIRED_TRACE_METRICS", "SampleScore", "score_answer", "score_sample"]
 
 #: Every scored trace sample carries these; a sample that cannot have them is a failure.
 REQUIRED_TRACE_METRICS = ("mae", "rmse")
@@ -26,13 +36,19 @@ REQUIRED_TRACE_METRICS = ("mae", "rmse")
 @dataclass(frozen=True)
 class SampleScore:
     """What one sample scored: ``status`` (``ok`` or ``parse_failure``), a ``reason`` for a
-    failure, per-sample ``metrics`` (accuracy in 0–100; trace errors in the protocol's space)
-    and whether the sample ``counted`` in the suite score under this protocol."""
+    failure, per-sample ``metrics`` (``accuracy`` in percent, 0–100, as logged; ``hits`` and
+    ``n_points`` for points; trace errors in the protocol's space, 1000×1000 for ``fsd-paper``)
+    and whether the sample ``counted`` in the suite score under this protocol. `score_sample`
+    also fills in what was scored: the parsed ``answer``, the ``raw`` text and the ``format``
+    it was read in (as the run log's record keeps them)."""
 
     status: str
     metrics: dict[str, float] = field(default_factory=dict)
     counted: bool = True
     reason: str = ""
+    answer: Answer | None = field(default=None, compare=False)
+    raw: str | None = None
+    format: dict[str, Any] | None = None
 
 
 def _failure(protocol: Protocol, task: str, reason: str) -> SampleScore:
@@ -199,7 +215,7 @@ def _score_choice(sample: Sample, answer: Answer) -> SampleScore:
     return SampleScore("ok", {"accuracy": 100.0 if right else 0.0})
 
 
-def score_sample(
+def score_answer(
     sample: Sample,
     answer: Answer,
     protocol: Protocol,
@@ -207,10 +223,59 @@ def score_sample(
     raw: str | None = None,
     box_sampling: str | None = None,
 ) -> SampleScore:
-    """Score one answer under ``protocol``; ``raw`` is the model's text (for re-parsing
+    """Score a parsed ``answer`` under ``protocol``; ``raw`` is the model's text (for re-parsing
     protocols) and ``box_sampling`` the adapter's recorded strategy for box-only answers."""
     if sample.task == "point":
         return _score_point(sample, answer, protocol, raw, box_sampling)
     if sample.task == "trace":
         return _score_trace(sample, answer, protocol, raw)
     return _score_choice(sample, answer)
+
+
+def score_sample(
+    sample: Sample,
+    prediction: str | Answer | Prediction | None,
+    protocol: str | Protocol = "fsd-paper",
+    *,
+    output_format: OutputFormat | Mapping[str, Any] | None = None,
+    syntax: str | None = None,
+    convention: str | Convention | None = None,
+    raw: str | None = None,
+    box_sampling: str | None = None,
+) -> SampleScore:
+    """Score one model answer for ``sample`` under ``protocol`` (a name or a `Protocol`), exactly
+    as ``vabench run`` and ``vabench score`` do: the runner calls this function for every answer.
+
+    ``prediction`` is the model's raw text (read in ``output_format`` — an adapter's
+    ``output_format(sample)`` or a record's ``format`` object — or in ``syntax`` and
+    ``convention``), an already parsed `Answer` (``raw`` optionally its text, for protocols that
+    re-read it), or an adapter's `Prediction`. ``box_sampling`` is the adapter's strategy for
+    box-only answers (default: the protocol's). Accuracy comes back in percent (0–100).
+    Raises ``ValueError``/``TypeError`` for input it cannot score (no format for text, a sample
+    without ground truth); a model answer that cannot be read is a ``parse_failure``, not an error.
+    """
+    proto = get_protocol(protocol)
+    fmt: dict[str, Any] | None = None
+    if isinstance(prediction, Prediction):
+        if prediction.answer is not None:  # structured aids: score what the run log will hold
+            prediction, raw = Answer.from_json(prediction.answer.to_json()), prediction.text
+        elif prediction.text is not None:
+            prediction = prediction.text
+        else:
+            raise ValueError(f"the prediction for {sample.suite}/{sample.id} holds neither text nor an answer")
+    if prediction is None or isinstance(prediction, str):
+        if raw is not None:
+            raise ValueError("raw= goes with a parsed Answer; raw text is the prediction itself")
+        read_as = as_format(output_format, syntax, convention)
+        fmt, raw = format_json(read_as), prediction
+        answer = parse_text(sample, prediction, read_as)
+    elif isinstance(prediction, Answer):
+        if output_format is not None or syntax is not None or convention is not None:
+            raise ValueError("a parsed Answer is already in pixels; output_format=, syntax= and convention= "
+                             "apply to raw text only")
+        answer = prediction
+    else:
+        raise TypeError(f"cannot score a {type(prediction).__name__}; give the model's text, an Answer "
+                        "or an adapter's Prediction")
+    result = score_answer(sample, answer, proto, raw=raw, box_sampling=box_sampling)
+    return dataclasses.replace(result, answer=answer, raw=raw, format=fmt)

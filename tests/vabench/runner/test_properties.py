@@ -22,7 +22,7 @@ from vabench import Region
 from vabench.answer import Answer
 from vabench.protocols import get_protocol
 from vabench.runner import RunLogError, read_run, summary_table
-from vabench.runner._score import carry_derived, error_record, results, scored_record
+from vabench.runner._score import carry_derived, error_record, results, score_record
 from vabench.sample import ImageRef, Sample
 
 W, H = 640, 480
@@ -75,7 +75,7 @@ def test_every_sample_is_accounted_for(items, protocol):
             records.append(error_record(sample, "connection refused"))
             continue
         answer = _answer(task, status, pts, choice)
-        records.append(scored_record(sample, answer, proto, raw=json.dumps(pts), fmt=None))
+        records.append(score_record(sample, answer, proto, raw=json.dumps(pts)))
     header = results(records, proto)
     for suite in {r.suite for r in records}:
         mine = [r for r in records if r.suite == suite]
