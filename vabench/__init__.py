@@ -1,7 +1,8 @@
 """vabench: an evaluation harness for vision-language models that guide robots with visual aids.
 
 The public surface: core types (`Sample`, `Region`, `Answer`, `Convention`), answer parsing
-(`vabench.answers`), suites (`vabench.suites`), the registry, and run-log readers.
+(`vabench.answers`), suites (`vabench.suites`), the registry, run-log readers, and the Python
+API (`evaluate`, `score_sample`; docs/python-api.md).
 """
 
 from typing import Any
@@ -12,13 +13,19 @@ from .conventions import Convention
 from .region import Region
 from .sample import ImageRef, Sample
 
-__all__ = ["__version__", "Answer", "Convention", "ImageRef", "Region", "Sample", "load_runs"]
+__all__ = ["__version__", "Answer", "Convention", "ImageRef", "Region", "Sample", "evaluate", "load_runs",
+           "score_sample"]
 
 
 def __getattr__(name: str) -> Any:
-    """``vabench.load_runs`` is imported on first use, so ``import vabench`` never imports pandas."""
+    """``load_runs``, ``evaluate`` and ``score_sample`` are imported on first use, so ``import
+    vabench`` never imports pandas, the runner or an adapter."""
     if name == "load_runs":
         from .leaderboard import load_runs
 
         return load_runs
+    if name in ("evaluate", "score_sample"):
+        from . import api
+
+        return getattr(api, name)
     raise AttributeError(f"module 'vabench' has no attribute {name!r}")

@@ -121,11 +121,20 @@ def _block_rows(run: RunHeader, suite: str, subtask: str | None, blocks: Mapping
     return out
 
 
-def load_runs(paths_or_dir: Any, *, breakdown: bool = True, reported: bool = False) -> Any:
+def load_runs(paths_or_dir: Any, *, breakdown: bool = True, reported: bool = False, per_sample: bool = False,
+              raw: bool = False) -> Any:
     """A pandas DataFrame with one row per run × suite × metric (and × subtask when ``breakdown``),
-    read from run headers only; ``reported=True`` appends the published numbers (kind ``reported``)."""
+    read from run headers only; ``reported=True`` appends the published numbers (kind ``reported``).
+
+    ``per_sample=True`` gives instead one row per run × sample, read from the sample logs: the
+    run's ``run_dir``, ``label``, ``model`` and ``protocol``, then the columns of
+    `vabench.api.samples_frame` (the model's ``raw`` answers too with ``raw=True``)."""
     import pandas as pd
 
+    if per_sample:
+        if reported:
+            raise ValueError("published numbers have no per-sample rows: use reported=True without per_sample")
+        return _sample_rows(paths_or_dir, raw=raw)
     rows: list[dict[str, Any]] = []
     for run in read_headers(paths_or_dir):
         for suite, blocks in run.summary.items():
@@ -143,3 +152,16 @@ def load_runs(paths_or_dir: Any, *, breakdown: bool = True, reported: bool = Fal
             "value", "ci_low", "ci_high", "n"]
     frame = pd.DataFrame(rows, columns=cols)
     return frame.astype({"value": "float64", "ci_low": "float64", "ci_high": "float64", "n": "Int64"})
+
+
+def _sample_rows(paths_or_dir: Any, *, raw: bool) -> Any:
+    import pandas as pd
+
+    from ..api import load_run, samples_frame
+
+    frames = []
+    for run in read_headers(paths_or_dir):
+        ident = {"run_dir": str(run.path), "label": run.label, "model": (run.header.get("adapter") or {}).get("name"),
+                 "protocol": run.protocol}
+        frames.append(samples_frame(load_run(run.path), raw=raw, columns=ident))
+    return pd.concat(frames, ignore_index=True)

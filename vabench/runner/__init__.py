@@ -25,6 +25,7 @@ from ._log import (
 from ._report import failure_reasons, format_reasons, summary_table, top_reasons
 from ._rescore import rescore
 from ._resolve import (
+    IN_MEMORY_VERSION,
     ResolvedSuite,
     SetupError,
     build_adapter,
@@ -37,6 +38,7 @@ from ._runner import RunOptions, RunResult, execute
 __all__ = [
     "DERIVED_FILES",
     "HEADER_NAME",
+    "IN_MEMORY_VERSION",
     "NotARunFolder",
     "JUDGE_NAME",
     "SAMPLES_NAME",

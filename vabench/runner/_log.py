@@ -338,6 +338,13 @@ class Run:
                 return r
         return None
 
+    def samples_df(self, *, raw: bool = False) -> Any:
+        """One row per sample as a pandas DataFrame (metrics as logged: accuracy in percent);
+        the model's ``raw`` answers too when asked. See `vabench.api.samples_frame`."""
+        from ..api import samples_frame
+
+        return samples_frame(self, raw=raw)
+
 
 def read_run(run_dir: str | os.PathLike[str]) -> Run:
     """Read a run folder: header plus deduplicated records (the last line per sample wins)."""

@@ -19,7 +19,7 @@ from ._log import (
     write_json_atomic,
     write_text_atomic,
 )
-from ._resolve import SetupError
+from ._resolve import IN_MEMORY_VERSION, SetupError
 from ._score import carry_derived, rescore_record, results
 
 __all__ = ["rescore", "write_records"]
@@ -37,6 +37,12 @@ def _load_suites(header: dict[str, Any], data_dir: str | Path | None) -> dict[st
     out: dict[str, dict[str, Any]] = {}
     for entry in header.get("suites", []):
         source = entry.get("source") or entry["name"]
+        if entry.get("version") == IN_MEMORY_VERSION:
+            raise SetupError(
+                f"suite {entry['name']!r} of this run was made of Sample objects in Python, so no file holds its "
+                "ground truth to re-score against; re-score it in Python: vabench.score_sample(sample, record.raw, "
+                "PROTOCOL, output_format=record.format) for each record of vabench.api.load_run(RUN_DIR)"
+            )
         try:
             loaded = suites.load_suite(source, data_dir=where)
         except suites.SuiteNotFound as exc:

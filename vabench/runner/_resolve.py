@@ -14,7 +14,12 @@ from ..adapter import Adapter, AdapterError
 from ..errors import SetupError, UsageError
 from ._header import redact
 
-__all__ = ["ResolvedSuite", "SetupError", "accepts", "build_adapter", "parse_model_args", "preflight", "resolve_suites"]
+__all__ = ["IN_MEMORY_VERSION", "ResolvedSuite", "SetupError", "accepts", "build_adapter", "parse_model_args", "preflight", "resolve_suites"]
+
+
+#: The ``version`` of a suite made of `Sample` objects in Python (`vabench.api.memory_suite`):
+#: nothing on disk holds its ground truth, so only Python can re-score its runs.
+IN_MEMORY_VERSION = "in-memory"
 
 
 @dataclass(frozen=True)
