@@ -71,9 +71,12 @@ def as_suites(suites: Any, adapter: Adapter, data_dir: str | os.PathLike[str] | 
     items = [suites] if isinstance(suites, single) else list(suites)
     out: list[ResolvedSuite] = []
     loose: dict[str, list[Sample]] = {}
+    named: set[str] = set()
     for item in items:
         if isinstance(item, (str, os.PathLike)):
-            out.extend(resolve_suites([_source(item)], adapter, data_dir)[0])
+            if _source(item) not in named:  # a suite named twice is run once, as with --suite
+                named.add(_source(item))
+                out.extend(resolve_suites([_source(item)], adapter, data_dir)[0])
         elif isinstance(item, ResolvedSuite):
             out.append(item)
         elif isinstance(item, LoadedSuite):

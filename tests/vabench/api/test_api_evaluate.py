@@ -29,7 +29,7 @@ def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
 
 
 def test_a_model_name_and_suite_names(tmp_path):
-    run = evaluate("center", ["mini-point", "mini-trace"], out=tmp_path / "r", limit=4, progress=False)
+    run = evaluate("center", ["mini-point", "mini-trace", "mini-point"], out=tmp_path / "r", limit=4, progress=False)
     assert isinstance(run, Run) and run.status == "complete" and run.path == tmp_path / "r"
     assert run.header["adapter"]["name"] == "center" and run.header["adapter"]["args"] == {"seed": 0}
     assert sorted(run.suites) == ["mini-point", "mini-trace"] and len(run.records) == 8
