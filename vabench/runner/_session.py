@@ -72,10 +72,11 @@ class Session:
                 with contextlib.suppress(Exception):  # still failing: the record stays a scoring failure
                     fmt = self.adapter.output_format(sample)
             new = rescore_record(rec, sample, self.protocol, self.box_sampling, fmt)
-            if new is not rec:
-                self.log.append(new)
-                self.records[new.key] = new
-                self.new += 1
+            if new is rec or (new.scoring_failed and new.reason == rec.reason):
+                continue  # failing as before: the log keeps the line it has
+            self.log.append(new)
+            self.records[new.key] = new
+            self.new += 1
 
     async def finish(self, sample: Sample, pred: Prediction | BaseException, latency: float) -> None:
         if self.adapter.io_bound:  # score off the event loop so other requests go out meanwhile

@@ -79,7 +79,8 @@ def test_resume_scores_it_again_without_asking_the_model(tmp_path, broken_scorer
     _run(tmp_path, Counting())
     again = Counting()
     still = _run(tmp_path, again)  # the scorer still crashes: the record stays a scoring failure
-    assert again.calls == [] and still.status == "partial"
+    assert again.calls == [] and still.status == "partial" and still.new_records == 0
+    assert len(_lines(tmp_path)) == 6  # failing as before adds no line
     assert read_run(tmp_path / "run").get("mini-point", IDS[3]).scoring_failed
     broken_scorer()
     fixed = Counting()
