@@ -94,3 +94,17 @@ def test_a_direct_run_and_a_registry_run_resume_each_other(tmp_path):
         _execute(tmp_path / "b", CenterAdapter(seed=1))
     with pytest.raises(SetupError, match=r"holds a run of model 'center' \{\}; this command asks for 'random' \{\}"):
         _execute(tmp_path / "b", RandomAdapter())
+
+
+def test_an_odd_argument_name_in_a_header_is_quoted_in_the_refusal(tmp_path):
+    import json
+
+    from vabench.runner import SetupError
+
+    _execute(tmp_path / "a", CenterAdapter())
+    header = json.loads((tmp_path / "a" / "run.json").read_text())
+    header["adapter"]["args"] = {"\r": False}
+    (tmp_path / "a" / "run.json").write_text(json.dumps(header))
+    with pytest.raises(SetupError, match=r"other arguments \('\\r'=False then, '\\r'=None now\)") as err:
+        _execute(tmp_path / "a", CenterAdapter())
+    assert len(str(err.value).splitlines()) == 1

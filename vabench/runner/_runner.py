@@ -99,6 +99,11 @@ def _identity(block: dict[str, Any], defaults: dict[str, Any]) -> tuple[str, dic
     return block.get("name", ""), {k: v for k, v in args.items() if k != "cache"}
 
 
+def _arg(name: str) -> str:
+    """An argument name as a message shows it: quoted when it is not a plain identifier."""
+    return name if name.isidentifier() else repr(name)
+
+
 def _defaults(adapter: Adapter) -> dict[str, Any]:
     """The JSON form of the defaults of the factory that builds ``adapter`` by its spec's name."""
     factory: Any = type(adapter)
@@ -113,7 +118,7 @@ def _check_resumable(old: dict[str, Any], new: dict[str, Any], run_dir: Path, de
     if _identity(old.get("adapter", {}), defaults) != _identity(new["adapter"], defaults):
         o, n = _identity(old.get("adapter", {}), defaults), _identity(new["adapter"], defaults)
         if o[0] == n[0]:  # same model, other arguments: name just what changed
-            changed = "; ".join(f"{k}={o[1].get(k)!r} then, {k}={n[1].get(k)!r} now"
+            changed = "; ".join(f"{_arg(k)}={o[1].get(k)!r} then, {_arg(k)}={n[1].get(k)!r} now"
                                 for k in sorted(set(o[1]) | set(n[1])) if o[1].get(k) != n[1].get(k))
             raise SetupError(f"{run_dir} holds a run of model {o[0]!r} with other arguments ({changed}); "
                              f"its answers came from the old ones, so it cannot be resumed: {hint}")
