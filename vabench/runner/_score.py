@@ -12,6 +12,7 @@ from typing import Any
 from ..adapter import OutputFormat, Prediction
 from ..answer import Answer
 from ..protocols import Protocol
+from ..registry import UnknownName
 from ..sample import Sample
 from ..scoring import (
     breakdown,
@@ -51,15 +52,19 @@ def score_record(
     output_format: OutputFormat | Mapping[str, Any] | None = None,
     raw: str | None = None,
     box_sampling: str | None = None,
+    reraise: tuple[type[Exception], ...] = (),
     **fields: Any,
 ) -> Record:
     """Score a model answer into a record with `vabench.scoring.score_sample`; a crash while
     reading or scoring it (a corrupt mask, a bad GT, a parser bug) is a `scoring_failure`,
-    never the end of the run and never a reason to ask the model again."""
+    never the end of the run and never a reason to ask the model again — except the exception
+    types in ``reraise``, which concern the whole run rather than this sample."""
     extra = {k: v for k, v in (fields.pop("extra", None) or {}).items() if k != "stage"}
     try:
         result = score_sample(sample, prediction, protocol, output_format=output_format, raw=raw,
                               box_sampling=box_sampling)
+    except reraise:
+        raise
     except Exception as exc:
         text, answer = _stored(prediction, raw)
         fmt = format_json(output_format) if isinstance(output_format, OutputFormat) else output_format
@@ -91,19 +96,23 @@ def scoring_failure(sample: Sample, reason: str, **fields: Any) -> Record:
 
 
 def rescore_record(rec: Record, sample: Sample, protocol: Protocol, box_sampling: str | None,
-                   output_format: OutputFormat | None = None) -> Record:
+                   output_format: OutputFormat | None = None, *, strict: bool = True) -> Record:
     """``rec`` scored again from its stored answer (raw text in its recorded format, else the parsed
     answer); ``output_format`` reads raw text whose format was never recorded. A failed request
-    is returned as it is: there is no answer to score."""
+    is returned as it is: there is no answer to score. ``strict``: a syntax or convention not
+    registered here raises `UnknownName` (install the plugin that provides it) instead of
+    becoming this sample's scoring failure."""
     if rec.status == "error" and not rec.scoring_failed:
         return rec
     kept = {"latency_s": rec.latency_s, "usage": rec.usage, "cached": rec.cached, "extra": rec.extra}
+    reraise: tuple[type[Exception], ...] = (UnknownName,) if strict else ()
     if rec.raw is not None and (rec.format is not None or output_format is not None):
-        return score_record(sample, rec.raw, protocol, output_format=rec.format or output_format,
-                            box_sampling=box_sampling, **kept)
+        fmt = format_from_json(rec.format) if rec.format is not None and strict else rec.format or output_format
+        return score_record(sample, rec.raw, protocol, output_format=fmt, box_sampling=box_sampling,
+                            reraise=reraise, **kept)
     if rec.parsed is not None:
         return score_record(sample, Answer.from_json(rec.parsed), protocol, raw=rec.raw, box_sampling=box_sampling,
-                            **kept)
+                            reraise=reraise, **kept)
     if rec.scoring_failed:  # its adapter never said how to read it: only a run with the adapter can
         return rec
     raise RunLogError(f"record {rec.suite}/{rec.id} has neither raw text with a format nor a parsed answer")

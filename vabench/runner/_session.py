@@ -71,7 +71,7 @@ class Session:
             if rec.format is None and rec.parsed is None:
                 with contextlib.suppress(Exception):  # still failing: the record stays a scoring failure
                     fmt = self.adapter.output_format(sample)
-            new = rescore_record(rec, sample, self.protocol, self.box_sampling, fmt)
+            new = rescore_record(rec, sample, self.protocol, self.box_sampling, fmt, strict=False)
             if new is rec or (new.scoring_failed and new.reason == rec.reason):
                 continue  # failing as before: the log keeps the line it has
             self.log.append(new)
