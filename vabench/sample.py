@@ -5,17 +5,18 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import io
-from collections.abc import Iterator
+from collections.abc import Iterator, MutableMapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
+from ._meta import Meta
 from .errors import ImageError
 from .region import Region
 
-__all__ = ["Sample", "ImageRef", "ImageError", "Task", "TASKS", "MAX_IMAGE_PIXELS"]
+__all__ = ["Sample", "ImageRef", "ImageError", "Meta", "Task", "TASKS", "MAX_IMAGE_PIXELS"]
 
 Task = Literal["point", "trace", "choice"]
 TASKS: tuple[str, ...] = ("point", "trace", "choice")
@@ -113,7 +114,8 @@ class Sample:
       together (CRPE's four rotations, SAT's circular evaluation).
 
     ``meta`` holds what is known beyond that: ``category``, ``source``, ``subtask``,
-    ``depth`` (path), ``depth_scale``, ``intrinsics`` (3×3), ``objects`` …
+    ``depth`` (path), ``depth_scale``, ``intrinsics`` (3×3), ``objects`` … — a dict, or a
+    `Meta` (read like one) when a suite loader keeps it compact.
     """
 
     id: str
@@ -129,7 +131,7 @@ class Sample:
     letters: tuple[str, ...] = ()
     answer: str | None = None
     group: str | None = None
-    meta: dict[str, Any] = field(default_factory=dict)
+    meta: MutableMapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:

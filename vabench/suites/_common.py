@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from vabench.sample import MAX_IMAGE_PIXELS, ImageError, ImageRef, Sample
+from vabench.sample import MAX_IMAGE_PIXELS, ImageError, ImageRef, Meta, Sample
 
 from ._errors import AnnotationError
 from ._hub import hub_repo_of
@@ -370,8 +370,11 @@ def _dependencies(sample: Sample) -> Iterator[tuple[str, ImageRef]]:
     ref = getattr(source, "ref", None)  # a MaskLoader: the mask file, not yet decoded
     if isinstance(ref, ImageRef):
         yield "mask", ref
-    depth = sample.meta.get("depth")
-    if isinstance(depth, ImageRef) and sample.meta.get("intrinsics") is not None:  # what the executor reads
+    meta = sample.meta
+    depth = meta.get("depth")
+    # what the executor reads; asked of a compact Meta without unpacking its scene data
+    lifted = meta.has_value("intrinsics") if isinstance(meta, Meta) else meta.get("intrinsics") is not None
+    if isinstance(depth, ImageRef) and lifted:
         yield "depth", depth
 
 

@@ -10,7 +10,7 @@ from typing import Any
 
 from vabench._json import NOT_READ, orjson_read
 from vabench.region import Region
-from vabench.sample import TASKS, Sample
+from vabench.sample import TASKS, Meta, Sample
 
 from ._common import (
     Ctx,
@@ -113,7 +113,8 @@ def effective_task(rec: dict[str, Any], suite_task: str) -> str | None:
 def to_sample(rec: dict[str, Any], root: Path, suite: str, suite_task: str, lineno: int,
               memo: dict[Any, Any] | None = None) -> Sample:
     """One schema-valid record → `Sample`, checking paths stay inside ``root`` and files exist
-    (``memo``: the paths `record_problems` already resolved for this load)."""
+    (``memo``: the paths `record_problems` already resolved for this load, and what its
+    samples' compact `Meta` share)."""
     known = memo if memo is not None else {}
     sid = str(rec["id"])
     ctx = Ctx(RECORDS_FILE, lineno, sid)
@@ -161,7 +162,7 @@ def to_sample(rec: dict[str, Any], root: Path, suite: str, suite_task: str, line
     return Sample(
         id=sid, suite=suite, task=task, images=tuple(images), width=w, height=h,
         instruction=rec["instruction"], region=region, trace=trace, choices=choices,
-        letters=letters, answer=answer, group=rec.get("group"), meta=meta,
+        letters=letters, answer=answer, group=rec.get("group"), meta=Meta.compact(meta, known),
     )
 
 

@@ -1,0 +1,184 @@
+"""`Meta`: a sample's metadata kept compact, its nested JSON values unpacked on first read.
+
+A suite of 100,000 records carries about 2 KB of scene metadata per record (objects, 3-D
+points, boxes). Held as Python dicts and lists that is ~8 KB a record, most of a run's memory,
+though a run reads only a few flat fields (``subtask``, ``question_id``, ``depth``). `Meta`
+keeps flat values (strings, numbers, booleans, None, images) as they are, and every list or
+object value packed together in one JSON blob, parsed the first time any of them is read;
+from then on the sample's metadata is a plain dict. The keys, their order and which of them
+are packed are one `_Layout` shared by every record of a load with the same keys.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping, MutableMapping
+from typing import Any
+
+import orjson
+
+__all__ = ["Meta"]
+
+_FLAT = (str, int, float, bool, type(None))
+#: Strings up to this length are shared between the records of one load (``strings``).
+_SHARED_STR = 64
+
+
+class _Layout:
+    """The keys of a `Meta` in order, where each is, and which are packed."""
+
+    __slots__ = ("keys", "index", "packed")
+
+    def __init__(self, keys: tuple[str, ...], packed: tuple[bool, ...]) -> None:
+        self.keys, self.packed = keys, packed
+        self.index = {k: i for i, k in enumerate(keys)}
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (_Layout, (self.keys, self.packed))
+
+
+class Meta(MutableMapping[str, Any]):
+    """A dict-like mapping of metadata (``Sample.meta``): equal to the dict it was made from,
+    read, iterated and changed like one. `Meta.compact` makes the compact form; ``Meta(d)``
+    (or any write) holds a plain dict."""
+
+    __slots__ = ("_layout", "_values", "_packed", "_dict")
+
+    def __init__(self, data: Mapping[str, Any] | None = None, /, **kwargs: Any) -> None:
+        self._layout: _Layout | None = None
+        self._values: tuple[Any, ...] = ()
+        self._packed: bytes = b""
+        self._dict: dict[str, Any] | None = dict(data or {}, **kwargs)
+
+    @classmethod
+    def compact(cls, data: Mapping[str, Any], shared: dict[Any, Any] | None = None) -> Meta:
+        """``data`` (values as parsed from JSON, or any flat or non-JSON object) in the compact
+        form. ``shared``, one dict per suite load, lets records share their layouts and short
+        strings. A list or object value that orjson cannot write back exactly (an integer past
+        64 bits, a lone surrogate, nesting past 255) stays unpacked."""
+        shared = shared if shared is not None else {}
+        keys = tuple(data)
+        flags: list[bool] = []
+        values: list[Any] = []
+        nested: list[Any] = []
+        for value in data.values():
+            kind = type(value)
+            if kind is list or kind is dict:
+                nested.append(value)
+                flags.append(True)
+                values.append(None)
+            else:
+                if kind is str and len(value) <= _SHARED_STR:
+                    value = shared.setdefault(("str", value), value)
+                flags.append(False)
+                values.append(value)
+        packed = b""
+        if nested:
+            try:
+                # a copy of exactly its length: orjson's own buffer keeps the 4 KB it grew in
+                packed = bytes(memoryview(orjson.dumps(nested)))
+            except (orjson.JSONEncodeError, TypeError):
+                flags = [False] * len(keys)
+                values = list(data.values())
+        self = cls.__new__(cls)
+        layout_key = ("layout", keys, tuple(flags))
+        layout = shared.get(layout_key)
+        if layout is None:
+            layout = shared[layout_key] = _Layout(keys, tuple(flags))
+        self._layout, self._values, self._packed, self._dict = layout, tuple(values), packed, None
+        return self
+
+    @property
+    def unpacked(self) -> bool:
+        """Whether the packed values have been parsed (or there never were any)."""
+        return self._dict is not None or not any(self._layout.packed)  # type: ignore[union-attr]
+
+    def _as_dict(self) -> dict[str, Any]:
+        """The items as a dict: the one held once unpacked, else a new one (the compact form kept)."""
+        if self._dict is not None:
+            return self._dict
+        layout = self._layout
+        nested = iter(orjson.loads(self._packed)) if self._packed else iter(())
+        return {k: next(nested) if p else v for k, p, v in zip(layout.keys, layout.packed, self._values, strict=True)}  # type: ignore[union-attr]
+
+    def _unpack(self) -> dict[str, Any]:
+        """Parse the packed values once and hold a plain dict from then on (so a list read
+        from the metadata is the same list on the next read, and changes to it stay)."""
+        if self._dict is None:
+            self._dict = self._as_dict()
+            self._layout, self._values, self._packed = None, (), b""
+        return self._dict
+
+    def has_value(self, key: str) -> bool:
+        """``self.get(key) is not None``, answered without unpacking (a packed value is a list
+        or an object, never None)."""
+        if self._dict is not None:
+            return self._dict.get(key) is not None
+        i = self._layout.index.get(key)  # type: ignore[union-attr]
+        return i is not None and (self._layout.packed[i] or self._values[i] is not None)  # type: ignore[union-attr]
+
+    # -- the mapping ---------------------------------------------------------------------
+    def __getitem__(self, key: str) -> Any:
+        if self._dict is not None:
+            return self._dict[key]
+        layout = self._layout
+        i = layout.index[key]  # type: ignore[union-attr]  # KeyError(key) when absent, as a dict
+        if layout.packed[i]:  # type: ignore[union-attr]
+            return self._unpack()[key]
+        return self._values[i]
+
+    def get(self, key: str, default: Any = None) -> Any:
+        try:
+            return self[key]
+        except KeyError:
+            return default
+
+    def __contains__(self, key: object) -> bool:
+        if self._dict is not None:
+            return key in self._dict
+        return key in self._layout.index  # type: ignore[union-attr,operator]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._dict if self._dict is not None else self._layout.keys)  # type: ignore[union-attr]
+
+    def __len__(self) -> int:
+        return len(self._dict if self._dict is not None else self._layout.keys)  # type: ignore[union-attr]
+
+    def __setitem__(self, key: str, value: Any) -> None:
+        self._unpack()[key] = value
+
+    def __delitem__(self, key: str) -> None:
+        del self._unpack()[key]
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, Meta):
+            other = other._as_dict()
+        elif not isinstance(other, Mapping):
+            return NotImplemented
+        return self._as_dict() == (other if isinstance(other, dict) else dict(other.items()))
+
+    __hash__ = None  # type: ignore[assignment]  # mutable, like dict
+
+    def copy(self) -> dict[str, Any]:
+        """A plain dict of the same items (as ``dict.copy``)."""
+        return dict(self._unpack())
+
+    def __or__(self, other: Mapping[str, Any]) -> dict[str, Any]:
+        return {**self._unpack(), **other}
+
+    def __ror__(self, other: Mapping[str, Any]) -> dict[str, Any]:
+        return {**other, **self._unpack()}
+
+    def __repr__(self) -> str:
+        return repr(self._as_dict())
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        if self._dict is not None:
+            return (Meta, (self._dict,))
+        return (_restore, (self._layout, self._values, self._packed))
+
+
+def _restore(layout: _Layout, values: tuple[Any, ...], packed: bytes) -> Meta:
+    """A pickled compact `Meta`, compact again."""
+    meta = Meta.__new__(Meta)
+    meta._layout, meta._values, meta._packed, meta._dict = layout, values, packed, None
+    return meta
