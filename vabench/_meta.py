@@ -57,33 +57,24 @@ class Meta(MutableMapping[str, Any]):
         64 bits, a lone surrogate, nesting past 255) stays unpacked."""
         shared = shared if shared is not None else {}
         keys = tuple(data)
-        flags: list[bool] = []
-        values: list[Any] = []
-        nested: list[Any] = []
-        for value in data.values():
-            kind = type(value)
-            if kind is list or kind is dict:
-                nested.append(value)
-                flags.append(True)
-                values.append(None)
-            else:
-                if kind is str and len(value) <= _SHARED_STR:
-                    value = shared.setdefault(("str", value), value)
-                flags.append(False)
-                values.append(value)
+        values = list(data.values())
+        flags = tuple([type(v) is list or type(v) is dict for v in values])
         packed = b""
-        if nested:
+        if True in flags:
             try:
                 # a copy of exactly its length: orjson's own buffer keeps the 4 KB it grew in
-                packed = bytes(memoryview(orjson.dumps(nested)))
+                packed = bytes(memoryview(orjson.dumps([v for v, f in zip(values, flags, strict=True) if f])))
             except (orjson.JSONEncodeError, TypeError):
-                flags = [False] * len(keys)
-                values = list(data.values())
-        self = cls.__new__(cls)
-        layout_key = ("layout", keys, tuple(flags))
-        layout = shared.get(layout_key)
+                flags = (False,) * len(keys)
+        for i, (value, flag) in enumerate(zip(values, flags, strict=True)):
+            if flag:
+                values[i] = None
+            elif type(value) is str and len(value) <= _SHARED_STR:
+                values[i] = shared.setdefault(("str", value), value)
+        layout = shared.get(("layout", keys, flags))
         if layout is None:
-            layout = shared[layout_key] = _Layout(keys, tuple(flags))
+            layout = shared[("layout", keys, flags)] = _Layout(keys, flags)
+        self = cls.__new__(cls)
         self._layout, self._values, self._packed, self._dict = layout, tuple(values), packed, None
         return self
 

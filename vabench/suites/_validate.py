@@ -171,7 +171,7 @@ def record_problems(root: Path, rec: dict[str, Any], line: int, suite_task: str,
     coordinates inside the image, answers among the letters) for one schema-valid record; what
     loading a suite checks before a run, so a run never scores data `vabench validate` rejects.
     ``memo`` (one dict per load) keeps resolved paths and image sizes across its records."""
-    chk = _Checker(Path(root), "", decode=False, memo=memo)
+    chk = _Checker(root if isinstance(root, Path) else Path(root), "", decode=False, memo=memo)  # Path() per record: ~10% of a load
     chk.record(rec, line, suite_task)
     return chk.problems
 
