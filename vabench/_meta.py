@@ -41,12 +41,13 @@ class Meta(MutableMapping[str, Any]):
     read, iterated and changed like one. `Meta.compact` makes the compact form; ``Meta(d)``
     (or any write) holds a plain dict."""
 
-    __slots__ = ("_layout", "_values", "_packed", "_dict")
+    # _state: (layout, flat values with None where packed, packed JSON) until unpacked, then
+    # None and _dict holds the items. One attribute, so a reader in another thread sees the
+    # compact form whole or not at all (_dict is set before _state is cleared).
+    __slots__ = ("_state", "_dict")
 
     def __init__(self, data: Mapping[str, Any] | None = None, /, **kwargs: Any) -> None:
-        self._layout: _Layout | None = None
-        self._values: tuple[Any, ...] = ()
-        self._packed: bytes = b""
+        self._state: tuple[_Layout, tuple[Any, ...], bytes] | None = None
         self._dict: dict[str, Any] | None = dict(data or {}, **kwargs)
 
     @classmethod
@@ -74,48 +75,51 @@ class Meta(MutableMapping[str, Any]):
         layout = shared.get(("layout", keys, flags))
         if layout is None:
             layout = shared[("layout", keys, flags)] = _Layout(keys, flags)
-        self = cls.__new__(cls)
-        self._layout, self._values, self._packed, self._dict = layout, tuple(values), packed, None
-        return self
+        return _restore(layout, tuple(values), packed)
 
     @property
     def unpacked(self) -> bool:
         """Whether the packed values have been parsed (or there never were any)."""
-        return self._dict is not None or not any(self._layout.packed)  # type: ignore[union-attr]
+        state = self._state
+        return state is None or not any(state[0].packed)
 
     def _as_dict(self) -> dict[str, Any]:
         """The items as a dict: the one held once unpacked, else a new one (the compact form kept)."""
-        if self._dict is not None:
-            return self._dict
-        layout = self._layout
-        nested = iter(orjson.loads(self._packed)) if self._packed else iter(())
-        return {k: next(nested) if p else v for k, p, v in zip(layout.keys, layout.packed, self._values, strict=True)}  # type: ignore[union-attr]
+        state = self._state
+        if state is None:
+            return self._dict  # type: ignore[return-value]
+        layout, values, packed = state
+        nested = iter(orjson.loads(packed)) if packed else iter(())
+        return {k: next(nested) if p else v for k, p, v in zip(layout.keys, layout.packed, values, strict=True)}
 
     def _unpack(self) -> dict[str, Any]:
         """Parse the packed values once and hold a plain dict from then on (so a list read
         from the metadata is the same list on the next read, and changes to it stay)."""
-        if self._dict is None:
-            self._dict = self._as_dict()
-            self._layout, self._values, self._packed = None, (), b""
-        return self._dict
+        if self._state is not None:
+            items = self._as_dict()
+            if self._state is not None:  # not unpacked by another thread meanwhile
+                self._dict = items
+                self._state = None
+        return self._dict  # type: ignore[return-value]
 
     def has_value(self, key: str) -> bool:
         """``self.get(key) is not None``, answered without unpacking (a packed value is a list
         or an object, never None)."""
-        if self._dict is not None:
-            return self._dict.get(key) is not None
-        i = self._layout.index.get(key)  # type: ignore[union-attr]
-        return i is not None and (self._layout.packed[i] or self._values[i] is not None)  # type: ignore[union-attr]
+        state = self._state
+        if state is None:
+            return self._dict.get(key) is not None  # type: ignore[union-attr]
+        layout, values, _ = state
+        i = layout.index.get(key)
+        return i is not None and (layout.packed[i] or values[i] is not None)
 
     # -- the mapping ---------------------------------------------------------------------
     def __getitem__(self, key: str) -> Any:
-        if self._dict is not None:
-            return self._dict[key]
-        layout = self._layout
-        i = layout.index[key]  # type: ignore[union-attr]  # KeyError(key) when absent, as a dict
-        if layout.packed[i]:  # type: ignore[union-attr]
-            return self._unpack()[key]
-        return self._values[i]
+        state = self._state
+        if state is None:
+            return self._dict[key]  # type: ignore[index]
+        layout, values, _ = state
+        i = layout.index[key]  # KeyError(key) when absent, as a dict
+        return self._unpack()[key] if layout.packed[i] else values[i]
 
     def get(self, key: str, default: Any = None) -> Any:
         try:
@@ -124,15 +128,16 @@ class Meta(MutableMapping[str, Any]):
             return default
 
     def __contains__(self, key: object) -> bool:
-        if self._dict is not None:
-            return key in self._dict
-        return key in self._layout.index  # type: ignore[union-attr,operator]
+        state = self._state
+        return key in (self._dict if state is None else state[0].index)  # type: ignore[operator]
 
     def __iter__(self) -> Iterator[str]:
-        return iter(self._dict if self._dict is not None else self._layout.keys)  # type: ignore[union-attr]
+        state = self._state
+        return iter(self._dict if state is None else state[0].keys)  # type: ignore[arg-type]
 
     def __len__(self) -> int:
-        return len(self._dict if self._dict is not None else self._layout.keys)  # type: ignore[union-attr]
+        state = self._state
+        return len(self._dict if state is None else state[0].keys)  # type: ignore[arg-type]
 
     def __setitem__(self, key: str, value: Any) -> None:
         self._unpack()[key] = value
@@ -163,13 +168,12 @@ class Meta(MutableMapping[str, Any]):
         return repr(self._as_dict())
 
     def __reduce__(self) -> tuple[Any, ...]:
-        if self._dict is not None:
-            return (Meta, (self._dict,))
-        return (_restore, (self._layout, self._values, self._packed))
+        state = self._state
+        return (Meta, (self._dict,)) if state is None else (_restore, state)
 
 
 def _restore(layout: _Layout, values: tuple[Any, ...], packed: bytes) -> Meta:
-    """A pickled compact `Meta`, compact again."""
+    """A `Meta` in the compact form (made by `Meta.compact`, or unpickled)."""
     meta = Meta.__new__(Meta)
-    meta._layout, meta._values, meta._packed, meta._dict = layout, values, packed, None
+    meta._state, meta._dict = (layout, values, packed), None
     return meta

@@ -43,7 +43,7 @@ def test_flat_reads_leave_the_nested_values_packed():
     assert not meta.has_value("note") and not meta.has_value("question_id")
     assert not meta.unpacked
     assert meta["objects"][0]["box"] == [375.0, 142.0, 488.0, 195.0]
-    assert meta.unpacked
+    assert meta.unpacked and pickle.loads(pickle.dumps(meta)) == SCENE
 
 
 def test_a_nested_value_is_the_same_object_on_each_read_and_changes_to_it_stay():
@@ -76,7 +76,7 @@ def test_records_of_one_load_share_layout_and_short_strings():
     a = Meta.compact({"subtask": "".join(["right", "_of"]), "goal": [1.0]}, shared)
     b = Meta.compact({"subtask": "".join(["right", "_", "of"]), "goal": [2.0]}, shared)
     assert a["subtask"] is b["subtask"]
-    assert a._layout is b._layout
+    assert a._state[0] is b._state[0]
     assert (a["goal"], b["goal"]) == ([1.0], [2.0])
 
 

@@ -32,7 +32,7 @@ def unpacks(monkeypatch) -> list[int]:
     unpack = Meta._unpack
 
     def spy(self):
-        if self._dict is None:
+        if self._state is not None:
             seen.append(id(self))
         return unpack(self)
 
