@@ -134,7 +134,7 @@ def samples_hash(samples: Iterable[Sample]) -> str:
             "answer": s.answer, "group": s.group, "trace": _array_digest(s.trace),
             "boxes": None if region is None else _array_digest(region.boxes),
             "mask": None if region is None or not region.has_mask else _array_digest(region.grey),
-            "meta": s.meta,
+            "meta": dict(s.meta),  # a compact Meta hashes as the plain dict it equals
         }
         h.update(json.dumps(fields, sort_keys=True, default=str).encode() + b"\n")
     return h.hexdigest()

@@ -151,3 +151,19 @@ def test_top_level_names_are_lazy():
             "assert vabench.score_sample is vabench.scoring.score_sample")
     subprocess.run([sys.executable, "-c", code], check=True)
     assert {"evaluate", "score_sample", "load_runs"} <= set(vabench.__all__)
+
+
+def test_samples_hash_of_folder_samples_is_that_of_their_plain_meta():
+    """Samples loaded from a folder keep a compact `Meta`; their hash must not depend on it."""
+    import copy
+    import dataclasses
+
+    from vabench.api._inputs import samples_hash
+    from vabench.suites import load_suite
+
+    loaded = load_suite("mini-trace").samples[:5]
+    plain = [dataclasses.replace(s, meta=copy.deepcopy(dict(s.meta))) for s in loaded]
+    assert all(type(s.meta) is not dict for s in loaded) and all(type(s.meta) is dict for s in plain)
+    assert samples_hash(loaded) == samples_hash(plain)
+    reordered = [dataclasses.replace(s, meta=dict(reversed(list(s.meta.items())))) for s in plain]
+    assert samples_hash(reordered) == samples_hash(plain)
