@@ -13,7 +13,7 @@ from vabench.sample import TASKS, ImageError, ImageRef
 
 from ._common import Ctx, is_file
 from ._errors import AnnotationError
-from ._native import RECORDS_FILE, SUITE_FILE, effective_task, loads, read_records
+from ._folder import RECORDS_FILE, SUITE_FILE, effective_task, loads, read_records
 from ._schema import schema_errors
 
 __all__ = ["Problem", "Report", "record_problems", "validate_folder"]
