@@ -1,9 +1,11 @@
 """The runner and the run log: run an adapter over suites into a resumable run folder, read
 run folders back, re-score them under another protocol, and add results to their header.
 
-The run-log contract (``run.json`` + ``samples.jsonl``) is documented in docs/run-log.md.
+The run-log contract (``run.json`` + ``samples.jsonl``) is documented in docs/run-log.md and
+read and written by `vabench.runlog`; the run-log names exported here are re-exports of it.
 """
 
+from ..errors import DamagedRun, NotARunFolder, RunLogError, SetupError
 from ._header import git_revision, redact, redact_argv
 from ._log import (
     DERIVED_FILES,
@@ -11,11 +13,8 @@ from ._log import (
     JUDGE_NAME,
     SAMPLES_NAME,
     SCHEMA_VERSION,
-    DamagedRun,
-    NotARunFolder,
     Record,
     Run,
-    RunLogError,
     holds_run,
     read_header,
     read_run,
@@ -27,7 +26,6 @@ from ._rescore import rescore
 from ._resolve import (
     IN_MEMORY_VERSION,
     ResolvedSuite,
-    SetupError,
     build_adapter,
     parse_model_args,
     preflight,

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import subprocess
 from collections.abc import Mapping
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
 from .._secrets import REDACTED, is_secret_name, redact_argv, redact_value
+from ..runlog import now_iso
 
 __all__ = ["REDACTED", "git_revision", "is_secret_name", "now_iso", "redact", "redact_argv"]
 
@@ -18,11 +18,6 @@ def redact(args: Mapping[str, Any]) -> dict[str, Any]:
     """A copy of ``args`` with every secret-named value (recursively) replaced by ``***`` and
     credentials inside strings (URLs with user:password, bearer tokens) removed."""
     return dict(redact_value(args))
-
-
-def now_iso() -> str:
-    """The current time, ISO 8601 in UTC with a ``Z`` suffix."""
-    return datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
 
 
 def git_revision(start: Path | None = None) -> str | None:

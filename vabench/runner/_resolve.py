@@ -12,14 +12,10 @@ from typing import Any
 from .. import registry
 from ..adapter import Adapter, AdapterError
 from ..errors import SetupError, UsageError
+from ..runlog import IN_MEMORY_VERSION, recorded_source
 from ._header import redact
 
 __all__ = ["IN_MEMORY_VERSION", "ResolvedSuite", "SetupError", "accepts", "build_adapter", "parse_model_args", "preflight", "resolve_suites"]
-
-
-#: The ``version`` of a suite made of `Sample` objects in Python (`vabench.api.memory_suite`):
-#: nothing on disk holds its ground truth, so only Python can re-score its runs.
-IN_MEMORY_VERSION = "in-memory"
 
 
 @dataclass(frozen=True)
@@ -28,6 +24,12 @@ class ResolvedSuite:
 
     source: str
     suite: Any  # vabench.suites.LoadedSuite
+
+    @property
+    def recorded_source(self) -> tuple[str, str | None]:
+        """``(source, source_as_typed)`` as the run header records them: a folder by its
+        absolute path, so the run can be re-scored from any working folder."""
+        return recorded_source(self.source)
 
 
 def parse_model_args(pairs: Sequence[str]) -> dict[str, Any]:

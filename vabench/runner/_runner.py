@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import dataclasses
 import signal
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -17,15 +18,15 @@ from .. import registry
 from .._version import __version__
 from ..adapter import Adapter, default_args
 from ..protocols import Protocol
-from ..sample import Sample
-from ._header import git_revision, now_iso, redact
-from ._log import (
-    DERIVED_FILES,
+from ..runlog import (
+    EXTENSION_FILES,
     HEADER_NAME,
     SAMPLES_NAME,
     SCHEMA_VERSION,
     Record,
+    RunHeader,
     SampleLog,
+    SuiteEntry,
     dedupe,
     holds_run,
     read_header,
@@ -33,6 +34,8 @@ from ._log import (
     repair_tail,
     write_json_atomic,
 )
+from ..sample import Sample
+from ._header import git_revision, now_iso, redact
 from ._report import failure_reasons
 from ._resolve import ResolvedSuite, SetupError
 from ._score import carry_derived, results
@@ -92,7 +95,7 @@ def adapter_block(adapter: Adapter) -> dict[str, Any]:
     }
 
 
-def _identity(block: dict[str, Any], defaults: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+def _identity(block: Mapping[str, Any], defaults: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     """Model name and effective arguments: one left out counts as its default, so a run of
     ``CenterAdapter()`` (args ``{}``) and one of ``--model center`` (``{"seed": 0}``) match."""
     args = {**defaults, **(block.get("args") or {})}
@@ -113,7 +116,7 @@ def _defaults(adapter: Adapter) -> dict[str, Any]:
     return jsonable(redact(default_args(factory)))
 
 
-def _check_resumable(old: dict[str, Any], new: dict[str, Any], run_dir: Path, defaults: dict[str, Any]) -> None:
+def _check_resumable(old: Mapping[str, Any], new: Mapping[str, Any], run_dir: Path, defaults: dict[str, Any]) -> None:
     hint = f"use --out NEW_DIR for a new run, or --overwrite to replace {run_dir}"
     if _identity(old.get("adapter", {}), defaults) != _identity(new["adapter"], defaults):
         o, n = _identity(old.get("adapter", {}), defaults), _identity(new["adapter"], defaults)
@@ -144,10 +147,12 @@ def _check_resumable(old: dict[str, Any], new: dict[str, Any], run_dir: Path, de
                              f"(data hash differs); {hint}")
 
 
-def _suite_entry(rs: ResolvedSuite) -> dict[str, Any]:
+def _suite_entry(rs: ResolvedSuite) -> SuiteEntry:
     s = rs.suite
-    return {"name": s.name, "version": s.version, "content_hash": s.content_hash,
-            "data_hash": getattr(s, "data_hash", ""), "size": len(s.samples), "task": s.task, "source": rs.source}
+    source, as_typed = rs.recorded_source
+    return SuiteEntry(name=s.name, version=s.version, content_hash=s.content_hash,
+                      data_hash=getattr(s, "data_hash", ""), size=len(s.samples), task=s.task, source=source,
+                      source_as_typed=as_typed)
 
 
 async def _drive(session: Session, pending: list[Sample], options: RunOptions) -> bool:
@@ -193,11 +198,11 @@ async def _drive(session: Session, pending: list[Sample], options: RunOptions) -
     return interrupted
 
 
-def _prepare(run_dir: Path, options: RunOptions) -> tuple[dict[str, Any] | None, list[Record]]:
+def _prepare(run_dir: Path, options: RunOptions) -> tuple[RunHeader | None, list[Record]]:
     header_path, samples_path = run_dir / HEADER_NAME, run_dir / SAMPLES_NAME
     exists = holds_run(run_dir)
     if exists and options.overwrite:
-        for p in (header_path, samples_path, *(run_dir / n for n in DERIVED_FILES)):
+        for p in (header_path, samples_path, *(run_dir / n for n in EXTENSION_FILES)):
             p.unlink(missing_ok=True)
         return None, []
     if exists and not options.resume:
@@ -263,42 +268,33 @@ def execute(
     created = not run_dir.exists()
     run_dir.mkdir(parents=True, exist_ok=True)
     old, old_records = _prepare(run_dir, options)
-    suite_entries = [_suite_entry(rs) for rs in suites]
-    header: dict[str, Any] = {
-        "schema_version": SCHEMA_VERSION,
-        "vabench_version": __version__,
-        "git_revision": git_revision(),
-        "command": command,
-        "suites": suite_entries,
-        "adapter": adapter_block(adapter),
-        "protocol": protocol.to_json(),
-        "seed": options.seed,
-        "limit": options.limit,
-        "data_dir": None if data_dir is None else str(data_dir),
-        "label": label,
-        "started_at": now_iso(),
-        "finished_at": None,
-        "duration_s": 0.0,
-        "invocations": 1,
-        "status": "running",
-    }
+    suite_entries = tuple(_suite_entry(rs) for rs in suites)
+    header = RunHeader(
+        schema_version=SCHEMA_VERSION, vabench_version=__version__, git_revision=git_revision(), command=command,
+        suites=suite_entries, adapter=adapter_block(adapter), protocol=protocol.to_json(), seed=options.seed,
+        limit=options.limit, data_dir=None if data_dir is None else str(data_dir), label=label,
+        started_at=now_iso(), finished_at=None, duration_s=0.0, invocations=1, status="running",
+    )
     if old is not None:
         _check_resumable(old, header, run_dir, _defaults(adapter))
-        names = {s["name"] for s in suite_entries}
-        header["suites"] = [s for s in old.get("suites", []) if s["name"] not in names] + suite_entries
-        header["started_at"] = old.get("started_at", header["started_at"])
-        header["duration_s"] = float(old.get("duration_s") or 0.0)
-        header["invocations"] = int(old.get("invocations") or 1) + 1
-        header["label"] = label if label is not None else old.get("label")
-        header["limit"] = _merged_limit(old.get("limit"), options.limit)
+        names = {s.name for s in suite_entries}
+        header = dataclasses.replace(
+            header,
+            suites=tuple(s for s in old.suites or () if s.name not in names) + suite_entries,
+            started_at=old.started_at or header.started_at,
+            duration_s=float(old.duration_s or 0.0),
+            invocations=int(old.invocations or 1) + 1,
+            label=label if label is not None else old.label,
+            limit=_merged_limit(old.limit, options.limit),
+        )
     records: dict[tuple[str, str], Record] = {r.key: r for r in old_records}
     targets = _targets(suites, adapter, options.limit)
     pending = [s for s in targets if to_ask(records.get(s.key))]
     if pending:
         _probe(adapter, run_dir if created else None)
-    write_json_atomic(run_dir / HEADER_NAME, header)
+    write_json_atomic(run_dir / HEADER_NAME, header.to_json())
 
-    bar = _progress(len(targets), len(targets) - len(pending), options.progress, header["adapter"]["name"])
+    bar = _progress(len(targets), len(targets) - len(pending), options.progress, header.adapter["name"])
     log = SampleLog(run_dir / SAMPLES_NAME, fsync_every_s=options.fsync_every_s)
     session = Session(adapter, protocol, log, records, bar)
     session.rescore_failures(targets)
@@ -311,29 +307,30 @@ def execute(
     finally:
         log.close()
         bar.close()
-    header["duration_s"] = round(header["duration_s"] + time.perf_counter() - t0, 6)
+    duration_s = round((header.duration_s or 0.0) + time.perf_counter() - t0, 6)
 
-    in_run = {s["name"] for s in header["suites"]}
+    in_run = set(header.suite_names)
     kept = [r for r in records.values() if r.suite in in_run]
-    header.update(results(kept, protocol))
+    blocks = results(kept, protocol)
     if old is not None:
-        carry_derived(old, header)
+        carry_derived(old, blocks)
+    adapter_json = dict(header.adapter or {})
     usage = getattr(adapter, "usage_totals", None)
     if callable(usage):
-        header["adapter"]["usage"] = jsonable(usage())
-    expected = _targets(suites, adapter, header["limit"]) if header["limit"] != options.limit else targets
+        adapter_json["usage"] = jsonable(usage())
+    header = dataclasses.replace(header, duration_s=duration_s, adapter=adapter_json, **blocks)
+    expected = _targets(suites, adapter, header.limit) if header.limit != options.limit else targets
     missing = sum(1 for s in expected if to_ask(records.get(s.key)))
-    counts = header["counts"]
+    counts = blocks["counts"]
     if counts["errors"] and not counts["ok"] and not counts["parse_failures"]:
         status = "failed"
     elif interrupted or missing or counts["errors"]:
         status = "partial"
     else:
         status = "complete"
-    header["status"] = status
-    header["finished_at"] = now_iso()
-    write_json_atomic(run_dir / HEADER_NAME, header)
-    return RunResult(run_dir, status, header, session.new, interrupted, failure_reasons(kept))
+    header = dataclasses.replace(header, status=status, finished_at=now_iso())
+    write_json_atomic(run_dir / HEADER_NAME, header.to_json())
+    return RunResult(run_dir, status, header.to_json(), session.new, interrupted, failure_reasons(kept))
 
 
 def _probe(adapter: Adapter, remove_if_fails: Path | None) -> None:

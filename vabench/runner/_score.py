@@ -11,8 +11,10 @@ from typing import Any
 
 from ..adapter import OutputFormat, Prediction
 from ..answer import Answer
+from ..errors import RunLogError
 from ..protocols import Protocol
 from ..registry import UnknownName
+from ..runlog import EXTENSION_FIELDS, Record, is_extension_metric
 from ..sample import Sample
 from ..scoring import (
     breakdown,
@@ -24,7 +26,6 @@ from ..scoring import (
     suite_counts,
     summarize,
 )
-from ._log import Record, RunLogError
 
 __all__ = ["DERIVED_FIELDS", "SCORING_STAGE", "carry_derived", "error_record", "format_from_json", "format_json",
            "parse_text", "rescore_record", "results", "score_record", "scoring_failure"]
@@ -134,12 +135,8 @@ def results(records: Iterable[Record], protocol: Protocol) -> dict[str, Any]:
     return out
 
 
-#: Header fields added to a finished run by other scorers (``vabench judge``, ``vabench execute``).
-DERIVED_FIELDS = ("judge", "execution")
-
-
-def _derived_metric(name: str) -> bool:
-    return name == "gpt_score" or name.startswith("exec_")
+#: Header fields added to a finished run by other scorers (`vabench.runlog.EXTENSIONS`).
+DERIVED_FIELDS = EXTENSION_FIELDS
 
 
 def carry_derived(old: Mapping[str, Any], new: dict[str, Any]) -> dict[str, Any]:
@@ -157,7 +154,7 @@ def carry_derived(old: Mapping[str, Any], new: dict[str, Any]) -> dict[str, Any]
     for suite, blocks in old_summary.items():
         if not isinstance(blocks, Mapping):
             continue
-        kept = {k: v for k, v in blocks.items() if _derived_metric(str(k))}
+        kept = {k: v for k, v in blocks.items() if is_extension_metric(str(k))}
         if kept and suite in summary:
             summary[suite] = {**summary.get(suite, {}), **kept}
     new["summary"] = summary

@@ -12,8 +12,8 @@ from typing import Any
 
 from ..adapter import Adapter, AdapterError, Prediction
 from ..protocols import Protocol
+from ..runlog import Record, SampleLog
 from ..sample import Sample
-from ._log import Record, SampleLog
 from ._score import error_record, rescore_record, score_record, scoring_failure
 
 __all__ = ["Session", "jsonable", "to_ask"]

@@ -1,0 +1,90 @@
+"""What other commands add to a finished run, declared in one place: the judge's replies
+(``judge.jsonl`` plus a ``judge`` header block and ``gpt_score`` metrics) and the executor's
+results (an ``execution`` header block and ``exec_*`` metrics).
+
+Resuming and re-scoring keep these (`is_extension_metric`, `EXTENSION_FIELDS`); a re-scored
+copy takes `EXTENSION_FILES` with it; ``--overwrite`` removes them with the run.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ._files import write_text_atomic
+from ._samples import dumps_line
+
+__all__ = [
+    "EXECUTION",
+    "EXTENSIONS",
+    "EXTENSION_FIELDS",
+    "EXTENSION_FILES",
+    "JUDGE",
+    "JUDGE_NAME",
+    "Extension",
+    "is_extension_metric",
+    "judge_scores",
+    "write_judge_rows",
+]
+
+
+@dataclass(frozen=True)
+class Extension:
+    """A step that adds results to a finished run without changing its records."""
+
+    #: The command that adds it.
+    command: str
+    #: The header field holding its block (options, counts, metric directions).
+    header_field: str
+    #: How its metrics are named in ``summary[suite]``: an exact name or a prefix ending in ``_``.
+    metrics: tuple[str, ...]
+    #: A file it writes beside the sample log, or None.
+    file: str | None = None
+
+    def owns_metric(self, name: str) -> bool:
+        """True when summary metric ``name`` is one of this step's."""
+        return any(name == m or (m.endswith("_") and name.startswith(m)) for m in self.metrics)
+
+
+#: Per-sample judge replies, written by ``vabench judge`` beside the sample log.
+JUDGE_NAME = "judge.jsonl"
+JUDGE = Extension("judge", "judge", ("gpt_score",), JUDGE_NAME)
+EXECUTION = Extension("execute", "execution", ("exec_",))
+EXTENSIONS = (JUDGE, EXECUTION)
+#: Header fields the extensions own.
+EXTENSION_FIELDS = tuple(e.header_field for e in EXTENSIONS)
+#: Files the extensions add beside the log; they belong to the run and go with it.
+EXTENSION_FILES = tuple(e.file for e in EXTENSIONS if e.file)
+
+
+def is_extension_metric(name: str) -> bool:
+    """True for a summary metric an extension added (kept when the summary is recomputed)."""
+    return any(e.owns_metric(name) for e in EXTENSIONS)
+
+
+def judge_scores(run_dir: str | Path) -> dict[tuple[str, str], dict[str, Any]]:
+    """The judge's per-sample rows of a run (``judge.jsonl``), by ``(suite, id)``; empty if none.
+    A torn or foreign line is skipped: that sample is simply not shown as judged."""
+    path = Path(run_dir) / JUDGE_NAME
+    out: dict[tuple[str, str], dict[str, Any]] = {}
+    if not path.exists():
+        return out
+    for line in path.read_text(encoding="utf-8").splitlines():
+        try:
+            row = json.loads(line)
+            out[(str(row["suite"]), str(row["id"]))] = row
+        except (ValueError, KeyError, TypeError):
+            continue
+    return out
+
+
+def write_judge_rows(run_dir: str | Path, rows: Iterable[Mapping[str, Any]], replaced_suites: Iterable[str]) -> None:
+    """Replace the judge's rows of ``replaced_suites`` with ``rows``, keeping other suites' rows;
+    written atomically, so a reader sees the old file or the new one."""
+    drop = set(replaced_suites)
+    kept = [row for key, row in judge_scores(run_dir).items() if key[0] not in drop]
+    write_text_atomic(Path(run_dir) / JUDGE_NAME,
+                      lambda fh: fh.writelines(dumps_line(r) + "\n" for r in [*kept, *rows]))

@@ -1,0 +1,104 @@
+"""The run folder on disk: its file names, atomic writes, the header lock, and `holds_run`.
+
+Every writer of a run folder goes through here, so a reader never sees half a file and two
+commands adding results to one header (``judge`` and ``execute``) never lose each other's.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any, TextIO
+
+from ..errors import DamagedRun
+
+__all__ = [
+    "HEADER_NAME",
+    "LOCK_NAME",
+    "SAMPLES_NAME",
+    "damaged",
+    "holds_run",
+    "locked",
+    "not_a_run_message",
+    "write_json_atomic",
+    "write_text_atomic",
+]
+
+#: The header: what was run, how, and the suite summaries (docs/run-log.md).
+HEADER_NAME = "run.json"
+#: One JSON line per answered sample, appended as answers arrive.
+SAMPLES_NAME = "samples.jsonl"
+#: The lock file that serialises read-modify-write cycles of the header.
+LOCK_NAME = ".run.json.lock"
+
+
+def holds_run(folder: str | os.PathLike[str]) -> bool:
+    """True when ``folder`` holds (part of) a run: a header or a sample log."""
+    path = Path(folder)
+    return (path / HEADER_NAME).exists() or (path / SAMPLES_NAME).exists()
+
+
+def not_a_run_message(path: Path) -> str:
+    """What ``path`` is instead of a run folder, and what to type: a folder of runs lists its runs."""
+    if not path.exists():
+        return f"{path} does not exist; give a run folder (the folder `vabench run --out DIR` wrote)"
+    if not path.is_dir():
+        return f"{path} is a file, not a run folder; give the folder holding {HEADER_NAME} and {SAMPLES_NAME}"
+    if (path / "suite.json").is_file():
+        return (f"{path} is a suite folder, not a run; `vabench run --model NAME --suite {path} --out DIR` runs a "
+                "model on it, and DIR is the run folder")
+    runs = sorted(h.parent for h in path.rglob(HEADER_NAME))
+    if runs:
+        shown = ", ".join(str(r) for r in runs[:5]) + (f" and {len(runs) - 5} more" if len(runs) > 5 else "")
+        return f"{path} is a folder of {len(runs)} run(s), not one run: {shown}; name one of them"
+    return (f"{path} is not a run folder (it holds no {HEADER_NAME}); give the folder `vabench run --out DIR` wrote "
+            "(`vabench run` prints it on its last line)")
+
+
+def damaged(path: Path | str, detail: str) -> DamagedRun:
+    """The one wording of a damaged run file: which file, what is wrong, what to do."""
+    return DamagedRun(f"{path}: {detail}; the file is damaged: restore it from a copy, or start a new run with "
+                      "`vabench run --out NEW_DIR …` (or --overwrite to replace this one)")
+
+
+def write_text_atomic(path: Path, write: Callable[[TextIO], None]) -> None:
+    """Write ``path`` through a temp file, fsync and ``os.replace``: readers never see half a file."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def write_json_atomic(path: Path, data: Any) -> None:
+    """Write JSON to ``path`` atomically (see `write_text_atomic`)."""
+
+    def _write(fh: TextIO) -> None:
+        json.dump(data, fh, indent=2, ensure_ascii=False, allow_nan=False)
+        fh.write("\n")
+
+    write_text_atomic(path, _write)
+
+
+@contextlib.contextmanager
+def locked(run_dir: Path) -> Iterator[None]:
+    """Hold the run folder's header lock (an exclusive ``flock``) for a read-modify-write."""
+    with open(Path(run_dir) / LOCK_NAME, "a") as fh:
+        try:
+            import fcntl
+
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        except ImportError:  # pragma: no cover - not POSIX
+            pass
+        yield
