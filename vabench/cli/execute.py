@@ -144,17 +144,6 @@ def _single_mode(args: argparse.Namespace) -> int:
 
 
 # -- a run folder -------------------------------------------------------------------------------
-def _load_samples(entry: dict[str, Any], data_dir: Any) -> dict[str, Any]:
-    """The samples of a run's suite by id, checked against the content hash the run recorded."""
-    from vabench import suites
-
-    loaded = suites.load_suite(entry.get("source") or entry["name"], data_dir=data_dir)
-    change = suites.identity_change(entry, loaded)
-    if change:
-        raise ValueError(f"the suite changed since the run: {change}; re-run the model")
-    return {str(s.id): s for s in loaded.samples}
-
-
 def _clean(value: Any) -> Any:
     if isinstance(value, float) and not math.isfinite(value):
         return None
@@ -178,24 +167,23 @@ def execute_run(run_dir: str | Path, threshold_m: float = 0.05, min_range: float
         has_scene,
         summarize,
     )
-    from vabench.runner import RunLogError, read_run
+    from vabench.errors import RunLogError, SuiteLoadError
+    from vabench.runlog import load_run
 
     try:
-        run = read_run(run_dir)
+        run = load_run(run_dir)
     except RunLogError as exc:
         raise UsageError(str(exc)) from exc
     opts = DoingOptions(threshold_m=threshold_m, min_range=min_range)
-    entries = {e["name"]: e for e in run.header.get("suites", [])}
-    where = data_dir if data_dir is not None else run.header.get("data_dir")
     summary: dict[str, dict[str, Any]] = {}
     rows_out: list[dict[str, Any]] = []
     skipped: dict[str, str] = {}
     without_scene: list[str] = []
     for suite, records in sorted(run.by_suite().items()):
         try:
-            samples = _load_samples(entries.get(suite, {"name": suite}), where)
-        except Exception as exc:  # a suite that cannot be loaded is reported, not fatal
-            skipped[suite] = f"cannot load the suite ({exc}); pass --data-dir if it lives elsewhere"
+            samples = {sid: s for (_, sid), s in run.samples(data_dir, [suite]).items()}
+        except SuiteLoadError as exc:  # a suite that cannot be loaded is reported, not fatal
+            skipped[suite] = str(exc)
             continue
         rows = []
         for rec in sorted(records, key=lambda r: str(r.id)):  # intervals must not depend on completion order
@@ -221,7 +209,7 @@ def execute_run(run_dir: str | Path, threshold_m: float = 0.05, min_range: float
 
 def _add_to_header(run_dir: Path, summary: dict[str, Any], opts: Any) -> None:
     from vabench.adapters.executor import EXECUTION_INFO
-    from vabench.runner import update_header
+    from vabench.runlog import update_header
 
     blocks = {suite: {METRIC_PREFIX + k: v for k, v in m.items()} for suite, m in summary.items()}
     execution = {
@@ -259,10 +247,10 @@ def _run_dir_mode(args: argparse.Namespace) -> int:
     if not args.threshold > 0:
         raise UsageError(f"--threshold must be a positive number of metres, got {args.threshold}")
     if args.out:
-        from vabench.runner import DERIVED_FILES, HEADER_NAME, SAMPLES_NAME, holds_run
+        from vabench.runlog import EXTENSION_FILES, HEADER_NAME, SAMPLES_NAME, holds_run
 
         target = Path(args.out)
-        if target.is_dir() or (holds_run(target.parent) and target.name in (HEADER_NAME, SAMPLES_NAME, *DERIVED_FILES)):
+        if target.is_dir() or (holds_run(target.parent) and target.name in (HEADER_NAME, SAMPLES_NAME, *EXTENSION_FILES)):
             raise UsageError(f"--out {args.out} would replace a run's file or a folder; name a new .jsonl file")
     result = execute_run(args.run_dir, threshold_m=args.threshold, min_range=args.min_range, data_dir=args.data_dir)
     if args.out:

@@ -52,8 +52,7 @@ def judge_from_args(args: argparse.Namespace, run_dir: str | Path, *, cache: boo
     spec = spec_from_args(args, cache=cache)
     if spec is None:
         return None
-    from ..render import SuiteLoadError
-    from ..runner import RunLogError, SetupError
+    from ..errors import RunLogError, SetupError, SuiteLoadError
     from ._judge import judge_run
 
     try:

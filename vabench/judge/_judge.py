@@ -17,7 +17,8 @@ import numpy as np
 
 from vabench import metrics
 
-from ..render import JUDGE_NAME, judge_image, judge_scores, run_samples
+from ..render import judge_image
+from ..runlog import load_run, now_iso, update_header, write_judge_rows
 from ._prompt import RUBRIC, JudgePrompt
 
 __all__ = ["JudgeSpec", "JudgeResult", "judge_run", "judge_messages"]
@@ -166,17 +167,6 @@ def _counts(rows: Sequence[Mapping[str, Any]], no_trace: int) -> dict[str, int]:
     }
 
 
-def _write_rows(run_dir: Path, rows: list[dict[str, Any]], judged_suites: Iterable[str]) -> None:
-    from ..runner._log import dumps_line
-
-    suites = set(judged_suites)
-    kept = [row for key, row in judge_scores(run_dir).items() if key[0] not in suites]
-    path = run_dir / JUDGE_NAME
-    tmp = path.with_name(f".{JUDGE_NAME}.tmp")
-    tmp.write_text("".join(dumps_line(r) + "\n" for r in [*kept, *rows]), encoding="utf-8")
-    tmp.replace(path)
-
-
 def judge_run(
     run_dir: str | Path,
     judge_spec: JudgeSpec,
@@ -191,18 +181,17 @@ def judge_run(
     leave a sample unscored (counted, never 0); samples without a trace are not judged (counted
     as ``no_trace``, as trace metrics leave them out). Re-judging is served by the response cache.
     """
-    from ..runner import read_run, redact, update_header
-    from ..runner._header import now_iso
+    from ..runner import redact
     from ..scoring import metric_block
 
-    run = read_run(run_dir)
+    run = load_run(run_dir)
     by_suite = {s: recs for s, recs in run.by_suite().items() if any(r.task == "trace" for r in recs)}
     wanted = list(suites) if suites is not None else list(by_suite)
     missing = [s for s in wanted if s not in by_suite]
     if missing or not wanted:
         have = ", ".join(by_suite) or "none"
         raise ValueError(f"run {run_dir} has no trace samples of {', '.join(missing) or 'any suite'} to judge (trace suites: {have})")
-    samples = run_samples(run.header, wanted, run_dir=run.path, data_dir=data_dir)
+    samples = run.samples(data_dir, wanted)
     todo: dict[str, list[tuple[Any, Any, np.ndarray]]] = {}
     no_trace: dict[str, int] = {}
     for suite in wanted:
@@ -240,11 +229,11 @@ def judge_run(
         "prompt_sha256": judge_spec.prompt.sha256, "prompt_source": judge_spec.prompt.source,
         "judged_at": now_iso(), "counts": counts, "mean_spread": spread, "usage": usage,
     }
-    old = (run.header.get("judge") or {}) if isinstance(run.header.get("judge"), Mapping) else {}
+    old = run.header.judge or {}
     if old.get("model") == block["model"] and old.get("prompt_sha256") == block["prompt_sha256"]:
         for key in ("counts", "mean_spread"):  # keep other suites judged earlier by the same judge
             block[key] = {**(old.get(key) or {}), **block[key]}
-    _write_rows(run.path, rows, wanted)
+    write_judge_rows(run.path, rows, wanted)
     update_header(run.path, summary=summary, judge=_finite(block))
     return JudgeResult(run.path, summary, counts, block, rows)
 

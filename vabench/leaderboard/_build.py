@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from ..runlog import LabelledRun
 from ._layout import PAPER_TABLES, TRACE_COLS, Col, TableSpec, fail_cols, norm
-from ._load import RunHeader
 from ._table import MEASURED, REPORTED, Cell, Column, Row, Table
 
 __all__ = ["build_tables", "suite_spec", "MINI_TITLES"]
@@ -21,25 +21,25 @@ MINI_TITLES = {
 _SKIP = {"failure_rate", "item_accuracy", "hausdorff", "start"}
 
 
-def _direction(metric: str, runs: Sequence[RunHeader]) -> bool | None:
+def _direction(metric: str, runs: Sequence[LabelledRun]) -> bool | None:
     from vabench import metrics
 
     if metric in metrics.METRICS:
         return metrics.METRICS[metric].higher_is_better
     for run in runs:
-        info = ((run.header.get("execution") or {}).get("metrics") or {}).get(metric)
+        info = ((run.header.execution or {}).get("metrics") or {}).get(metric)
         if isinstance(info, Mapping) and info.get("better") in ("higher", "lower"):
             return info["better"] == "higher"
     return None
 
 
-def _exec_cols(suite: str, runs: Sequence[RunHeader]) -> list[Col]:
+def _exec_cols(suite: str, runs: Sequence[LabelledRun]) -> list[Col]:
     names = sorted({m for r in runs for m in r.summary.get(suite, {}) if m.startswith("exec_")})
     return [Col(m, m.removeprefix("exec_").replace("_", " ") + " (exec)", suite, m, higher=_direction(m, runs),
                 digits=3 if m.endswith("_m") else 2) for m in names]
 
 
-def suite_spec(suite: str, runs: Sequence[RunHeader], title: str | None = None) -> TableSpec:
+def suite_spec(suite: str, runs: Sequence[LabelledRun], title: str | None = None) -> TableSpec:
     """A table for one suite, shaped by what its summaries hold: per-subtask columns with average
     and rank for choice suites with a breakdown, trace errors and GPT score, or its metrics."""
     metrics_here = {m for r in runs for m in r.summary.get(suite, {})}
@@ -50,7 +50,7 @@ def suite_spec(suite: str, runs: Sequence[RunHeader], title: str | None = None) 
         return TableSpec(suite, title or f"{suite}: trace errors and GPT score", (*cols, *fail_cols(suite, judged=judged)),
                          chart=("rmse", "mae", "gpt_score"))
     subs = sorted({str(s) for r in runs for s in r.breakdown.get(suite, {})})
-    is_choice = any(e.get("name") == suite and e.get("task") == "choice" for r in runs for e in r.header.get("suites", []))
+    is_choice = any(e.name == suite and e.task == "choice" for r in runs for e in r.header.suites or ())
     if is_choice and len(subs) > 1:
         sub_cols = [Col(f"sub:{s}", s, suite, "accuracy", s) for s in subs]
         cols = (*sub_cols, Col("accuracy", "Overall", suite), Col("avg", "Average", kind="avg"),
@@ -74,18 +74,18 @@ def _bounds(col: Col) -> tuple[float, float] | None:
     return (info.low * col.scale, info.high * col.scale)
 
 
-def _sub_block(run: RunHeader, suite: str, sub: str, metric: str) -> Mapping[str, Any] | None:
+def _sub_block(run: LabelledRun, suite: str, sub: str, metric: str) -> Mapping[str, Any] | None:
     for name, blocks in run.breakdown.get(suite, {}).items():
         if norm(name) == norm(sub):
             return blocks.get(metric)
     return None
 
 
-def _expected(run: RunHeader, suite: str) -> int | None:
-    for e in run.header.get("suites", []):
-        if e.get("name") == suite and e.get("size") is not None:
-            limit = run.header.get("limit")
-            return int(min(e["size"], limit)) if limit else int(e["size"])
+def _expected(run: LabelledRun, suite: str) -> int | None:
+    e = run.header.suite(suite)
+    if e is not None and e.size is not None:
+        limit = run.header.limit
+        return int(min(e.size, limit)) if limit else int(e.size)
     return None
 
 
@@ -97,7 +97,7 @@ def _rate(parts: Iterable[tuple[float, float]]) -> Cell | None:
     return Cell(100.0 * num / den, n=int(den))
 
 
-def _cell(run: RunHeader, col: Col) -> Cell | None:
+def _cell(run: LabelledRun, col: Col) -> Cell | None:
     if col.kind == "metric":
         if col.subtask is not None:
             b = _sub_block(run, col.suite, col.subtask, col.metric)
@@ -166,7 +166,7 @@ def _add_average_and_rank(spec: TableSpec, rows: list[Row]) -> None:
             row.cells["rank"] = Cell(float(np.mean(ranks[i])))
 
 
-def _table(spec: TableSpec, runs: Sequence[RunHeader], reference: Sequence[Mapping[str, Any]]) -> Table:
+def _table(spec: TableSpec, runs: Sequence[LabelledRun], reference: Sequence[Mapping[str, Any]]) -> Table:
     rows: list[Row] = []
     suites = spec.all_suites()
     for run in runs:
@@ -195,7 +195,7 @@ def _table(spec: TableSpec, runs: Sequence[RunHeader], reference: Sequence[Mappi
     return Table(spec.key, spec.title, columns, rows, note.strip(), chart)
 
 
-def build_tables(runs: Sequence[RunHeader], reference: Sequence[Mapping[str, Any]] = (),
+def build_tables(runs: Sequence[LabelledRun], reference: Sequence[Mapping[str, Any]] = (),
                  *, reported: bool = True) -> list[Table]:
     """The paper's tables (with reported rows unless ``reported=False``), then one table per mini
     suite and per other suite the runs hold; tables without any row are left out."""

@@ -72,11 +72,10 @@ def compare_runs(run_a: str | Path, run_b: str | Path, *, suites: Sequence[str] 
                  seed: int = 0) -> list[Difference]:
     """Differences A − B for every suite both runs hold (or ``suites``) and every per-sample
     metric both have (or ``metric_names``), samples matched by ``(suite, id)``."""
-    from ..render import judge_scores
-    from ..runner import read_run
+    from ..runlog import load_run
 
-    ra, rb = read_run(run_a), read_run(run_b)
-    ja, jb = judge_scores(ra.path), judge_scores(rb.path)
+    ra, rb = load_run(run_a), load_run(run_b)
+    ja, jb = ra.judge_rows(), rb.judge_rows()
     by_a, by_b = ra.by_suite(), rb.by_suite()
     common = [s for s in by_a if s in by_b]
     if suites is not None:
@@ -84,7 +83,7 @@ def compare_runs(run_a: str | Path, run_b: str | Path, *, suites: Sequence[str] 
         if missing:
             raise ValueError(f"suite(s) {', '.join(missing)} are not in both runs; both hold: {', '.join(common) or 'none'}")
         common = list(suites)
-    grouped = bool((ra.header.get("protocol") or {}).get("group_rule", True))
+    grouped = bool((ra.header.protocol or {}).get("group_rule", True))
     out: list[Difference] = []
     for suite in common:
         recs_a, recs_b = by_a[suite], by_b[suite]

@@ -1,4 +1,5 @@
-"""Reading what leaderboards are built from: run headers (``run.json`` only) and reported numbers."""
+"""Reading what leaderboards are built from: run headers (``run.json`` only, typed and labelled
+by `vabench.runlog`) and reported numbers."""
 
 from __future__ import annotations
 
@@ -6,9 +7,10 @@ import importlib.resources
 import json
 import os
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from ..runlog import HEADER_NAME, LabelledRun, label_runs, read_header
 
 __all__ = ["RunHeader", "find_runs", "read_headers", "load_reference", "load_runs", "REFERENCE_DIR"]
 
@@ -16,25 +18,9 @@ __all__ = ["RunHeader", "find_runs", "read_headers", "load_reference", "load_run
 REFERENCE_DIR = Path(str(importlib.resources.files("vabench.annotations"))) / "reference"
 
 
-@dataclass(frozen=True)
-class RunHeader:
-    """One run as a leaderboard sees it: folder, header and the label its rows carry."""
-
-    path: Path
-    header: dict[str, Any]
-    label: str
-
-    @property
-    def summary(self) -> dict[str, dict[str, Any]]:
-        return dict(self.header.get("summary") or {})
-
-    @property
-    def breakdown(self) -> dict[str, dict[str, Any]]:
-        return dict(self.header.get("breakdown") or {})
-
-    @property
-    def protocol(self) -> str:
-        return str((self.header.get("protocol") or {}).get("name") or "")
+#: A run with the label its rows carry (`vabench.runlog.LabelledRun`); the name leaderboards
+#: have always used for it.
+RunHeader = LabelledRun
 
 
 def find_runs(paths_or_dir: str | os.PathLike[str] | Iterable[str | os.PathLike[str]]) -> list[Path]:
@@ -43,55 +29,24 @@ def find_runs(paths_or_dir: str | os.PathLike[str] | Iterable[str | os.PathLike[
     out: list[Path] = []
     for item in items:
         p = Path(item)
-        if (p / "run.json").is_file():
+        if (p / HEADER_NAME).is_file():
             out.append(p)
         elif p.is_dir():
-            out.extend(sorted(h.parent for h in p.rglob("run.json")))
+            out.extend(sorted(h.parent for h in p.rglob(HEADER_NAME)))
         else:
             raise FileNotFoundError(f"{p} is neither a run folder (with run.json) nor a folder of runs")
     return list(dict.fromkeys(out))
 
 
-def _folder_names(paths: list[Path]) -> list[str]:
-    """Each run folder's name, with as many parent folders as it takes to tell them apart
-    (``runs/demo/oracle`` and ``runs/oracle`` become ``demo/oracle`` and ``runs/oracle``)."""
-    parts = [p.resolve().parts for p in paths]
-    depth = [1] * len(paths)
-    while True:
-        names = ["/".join(pp[-d:]) for pp, d in zip(parts, depth, strict=True)]
-        clashes = [i for i, n in enumerate(names) if names.count(n) > 1 and depth[i] < len(parts[i])]
-        if not clashes:
-            return names
-        for i in clashes:
-            depth[i] += 1
-
-
-def _label(given: str | None, folder: str, model: str) -> str:
-    """A row's label: the ``--label`` given at run time, else the folder name; the model is
-    added when the label does not already say it, so every row names what was measured."""
-    label = given or folder
-    return label if model in label else f"{label} ({model})"
-
-
-def read_headers(paths_or_dir: Any) -> list[RunHeader]:
-    """Headers of the runs found (see `find_runs`), each labelled by its ``--label`` or its
-    folder name; two runs never share a label (clashes get their folder added)."""
-    from ..render import run_label
-    from ..runner import read_header
-
+def read_headers(paths_or_dir: Any) -> list[LabelledRun]:
+    """Typed headers of the runs found (see `find_runs`), each labelled by its ``--label`` or
+    its folder name; two runs never share a label (clashes get their folder added)."""
     runs = [(p, read_header(p)) for p in find_runs(paths_or_dir)]
     if not runs:
         given = [paths_or_dir] if isinstance(paths_or_dir, (str, os.PathLike)) else list(paths_or_dir)
         raise FileNotFoundError(f"no run folders (with run.json) under {', '.join(str(p) for p in given)}; "
                                 "give the folders `vabench run --out DIR` wrote")
-    folders = _folder_names([p for p, _ in runs])
-    labels = [_label(h.get("label"), f, run_label(h)) for (_, h), f in zip(runs, folders, strict=True)]
-    out = []
-    for (path, header), label, folder in zip(runs, labels, folders, strict=True):
-        if labels.count(label) > 1:  # the same --label on two runs
-            label = f"{label} [{folder}]"
-        out.append(RunHeader(path, header, label))
-    return out
+    return label_runs(runs)
 
 
 def load_reference(folder: str | Path | None = None) -> list[dict[str, Any]]:
@@ -107,15 +62,15 @@ def load_reference(folder: str | Path | None = None) -> list[dict[str, Any]]:
     return rows
 
 
-def _block_rows(run: RunHeader, suite: str, subtask: str | None, blocks: Mapping[str, Any]) -> list[dict[str, Any]]:
+def _block_rows(run: LabelledRun, suite: str, subtask: str | None, blocks: Mapping[str, Any]) -> list[dict[str, Any]]:
     out = []
     for metric, b in blocks.items():
         if not isinstance(b, Mapping) or "value" not in b:
             continue
         out.append({
             "run_dir": str(run.path), "label": run.label, "kind": "measured",
-            "model": (run.header.get("adapter") or {}).get("name"), "protocol": run.protocol,
-            "status": run.header.get("status"), "suite": suite, "subtask": subtask, "metric": metric,
+            "model": (run.header.adapter or {}).get("name"), "protocol": run.protocol,
+            "status": run.header.status, "suite": suite, "subtask": subtask, "metric": metric,
             "value": b.get("value"), "ci_low": b.get("ci_low"), "ci_high": b.get("ci_high"), "n": b.get("n"),
         })
     return out

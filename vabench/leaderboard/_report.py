@@ -8,9 +8,10 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from ..runlog import LabelledRun
 from ._build import build_tables
 from ._html import GalleryItem, write_html
-from ._load import RunHeader, load_reference, read_headers
+from ._load import load_reference, read_headers
 from ._write import write_charts, write_csv, write_markdown
 
 __all__ = ["write_leaderboard", "gallery_for"]
@@ -28,7 +29,7 @@ def _caption(suite: str, rec: Any) -> str:
     return " · ".join(parts)
 
 
-def gallery_for(runs: Iterable[RunHeader], out_dir: Path, per_suite: int, *,
+def gallery_for(runs: Iterable[LabelledRun], out_dir: Path, per_suite: int, *,
                 data_dir: str | Path | None = None, warn: Any = None) -> dict[tuple[str, str], list[GalleryItem]]:
     """Render the first ``per_suite`` samples of each run and suite under ``out_dir/gallery/``;
     a suite whose data cannot be found is skipped with a warning (the tables do not need it)."""

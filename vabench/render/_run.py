@@ -3,16 +3,13 @@
 from __future__ import annotations
 
 import hashlib
-import json
-import os
 import re
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
-from ..runner import JUDGE_NAME
+from ..runlog import JUDGE_NAME, judge_scores, load_run, run_label
 from ._sample import render_sample
-from ._suites import run_samples
 
 __all__ = ["JUDGE_NAME", "file_stem", "iter_render", "render_run", "run_label", "safe_name", "judge_scores"]
 
@@ -47,38 +44,6 @@ def _unique_stems(texts: Iterable[str]) -> dict[str, str]:
     return {t: file_stem(t, hashed=True) if folded[s.casefold()] > 1 else s for t, s in stems.items()}
 
 
-def run_label(header: Mapping[str, Any]) -> str:
-    """A model label for a run: the adapter name, with its ``model``/``preset``/``path`` argument."""
-    adapter = header.get("adapter") or {}
-    name = str(adapter.get("name") or "?")
-    args = adapter.get("args") or {}
-    for key in ("model", "checkpoint", "path"):
-        if args.get(key):
-            value = str(args[key])
-            if key != "model":
-                value = os.path.basename(value.rstrip("/")) or value
-            name = f"{name}:{value}"
-            break
-    if args.get("preset") and args.get("preset") != "gpt":
-        name += f" ({args['preset']})"
-    return name
-
-
-def judge_scores(run_dir: str | Path) -> dict[tuple[str, str], dict[str, Any]]:
-    """The judge's per-sample results of a run (``judge.jsonl``), by ``(suite, id)``; empty if none."""
-    path = Path(run_dir) / JUDGE_NAME
-    out: dict[tuple[str, str], dict[str, Any]] = {}
-    if not path.exists():
-        return out
-    for line in path.read_text(encoding="utf-8").splitlines():
-        try:
-            row = json.loads(line)
-            out[(str(row["suite"]), str(row["id"]))] = row
-        except (ValueError, KeyError, TypeError):
-            continue  # a torn line: that sample is simply not shown as judged
-    return out
-
-
 def iter_render(
     run_dir: str | Path,
     out_dir: str | Path,
@@ -90,17 +55,15 @@ def iter_render(
     max_side: int = 640,
 ) -> Iterator[tuple[Path, Any]]:
     """Draw a run's samples as `render_run` does, yielding ``(path, record)`` as each is written."""
-    from ..runner import read_run
-
-    run = read_run(run_dir)
+    run = load_run(run_dir)
     by_suite = run.by_suite()
     wanted = list(suites) if suites is not None else list(by_suite)
     unknown = [s for s in wanted if s not in by_suite]
     if unknown:
         raise ValueError(f"run {run_dir} has no records of suite(s) {', '.join(unknown)}; it has {', '.join(by_suite) or 'none'}")
     chosen = {s: sorted(by_suite[s], key=lambda r: r.id)[: limit or None] for s in wanted}
-    samples = run_samples(run.header, [s for s, recs in chosen.items() if recs], run_dir=run.path, data_dir=data_dir)
-    judged = judge_scores(run.path)
+    samples = run.samples(data_dir, [s for s, recs in chosen.items() if recs])
+    judged = run.judge_rows()
     label = run_label(run.header)
     out = Path(out_dir)
     folders = _unique_stems(chosen)

@@ -20,11 +20,11 @@ MAE_BINS = (0.0, 25.0, 50.0, 100.0, 200.0, float("inf"))
 
 def _binned(run_dirs: Sequence[Path]) -> list[str]:
     """Place episodes of every run pooled: closed-loop success per bin of the frame's trace MAE."""
-    from ..runner import read_run
+    from ..runlog import load_run
 
     pairs = []
     for d in run_dirs:
-        for r in read_run(Path(d)).records:
+        for r in load_run(Path(d)).records:
             mae = r.metrics.get("seeing_mae")
             if r.status != "error" and r.subtask == "place" and mae is not None:
                 pairs.append((float(mae), bool(r.metrics.get("sim_success"))))
@@ -45,7 +45,7 @@ def seeing_vs_doing(run_dirs: Sequence[Path], out_dir: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..runner import read_header
+    from ..runlog import read_header
 
     rows = []
     for d in run_dirs:

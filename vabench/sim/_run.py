@@ -18,19 +18,21 @@ from typing import Any
 import numpy as np
 
 from .._version import __version__
-from ..runner import (
+from ..errors import SetupError
+from ..runlog import (
     HEADER_NAME,
     SAMPLES_NAME,
     SCHEMA_VERSION,
     Record,
-    SetupError,
-    build_adapter,
-    git_revision,
+    RunHeader,
+    SampleLog,
+    SuiteEntry,
+    load_run,
     read_header,
-    read_run,
-    redact,
+    repair_tail,
     write_json_atomic,
 )
+from ..runner import build_adapter, git_revision, redact
 from ._episode import SUITE, Episode, run_episode
 from ._strip import keyframe_strip
 from ._summary import METRIC_INFO, summarize
@@ -113,20 +115,19 @@ def _header(opts: SimOptions, adapter: Any, started: str, status: str, records: 
     for r in rows:
         why = (r.get("episode") or {}).get("failure") or "success"
         reasons[why] = reasons.get(why, 0) + 1
-    return {
-        "schema_version": SCHEMA_VERSION, "kind": "sim", "vabench_version": __version__,
-        "sim_version": SIM_VERSION, "git_revision": git_revision(), "command": opts.command,
-        "suites": [{"name": SUITE, "version": SIM_VERSION, "content_hash": _content_hash(opts),
-                    "size": opts.episodes - skipped, "task": "point+trace", "source": SUITE}],
-        "adapter": {**adapter.describe(), "args": redact(dict(opts.model_args)), "class": type(adapter).__name__,
-                    "tasks": sorted(adapter.tasks)},
-        "protocol": {"name": "sim", "version": SIM_VERSION}, "seed": opts.seed, "episodes": opts.episodes,
-        "limit": None, "data_dir": None, "started_at": started, "finished_at": _now(),
-        "duration_s": round(duration, 3), "invocations": invocations, "status": status, "counts": counts,
-        "skipped_unsupported": skipped, "outcomes": dict(sorted(reasons.items())),
-        "summary": {SUITE: summarize(rows)}, "breakdown": breakdown,
-        "execution": {"kind": "sim", "metrics": METRIC_INFO},
-    }
+    suite = SuiteEntry(name=SUITE, version=SIM_VERSION, content_hash=_content_hash(opts), size=opts.episodes - skipped,
+                       task="point+trace", source=SUITE)
+    return RunHeader(
+        schema_version=SCHEMA_VERSION, vabench_version=__version__, git_revision=git_revision(), command=opts.command,
+        suites=(suite,), protocol={"name": "sim", "version": SIM_VERSION}, seed=opts.seed, limit=None, data_dir=None,
+        adapter={**adapter.describe(), "args": redact(dict(opts.model_args)), "class": type(adapter).__name__,
+                 "tasks": sorted(adapter.tasks)},
+        started_at=started, finished_at=_now(), duration_s=round(duration, 3), invocations=invocations,
+        status=status, counts=counts, summary={SUITE: summarize(rows)}, breakdown=breakdown,
+        execution={"kind": "sim", "metrics": METRIC_INFO},
+        extra={"kind": "sim", "sim_version": SIM_VERSION, "episodes": opts.episodes, "skipped_unsupported": skipped,
+               "outcomes": dict(sorted(reasons.items()))},
+    ).to_json()
 
 
 def _check_same_run(run_dir: Path, opts: SimOptions) -> dict[str, Any] | None:
@@ -148,8 +149,6 @@ def run_sim(opts: SimOptions) -> SimResult:
     """Play episodes ``0 .. episodes-1`` not yet in the run folder; write the header as they finish."""
     from tqdm import tqdm
 
-    from ..runner._log import SampleLog, repair_tail
-
     if opts.episodes < 1:
         raise SetupError(f"--episodes must be at least 1, got {opts.episodes}")
     run_dir = Path(opts.out)
@@ -159,7 +158,7 @@ def run_sim(opts: SimOptions) -> SimResult:
     done: dict[str, dict[str, Any]] = {}
     if old is not None and (run_dir / SAMPLES_NAME).exists():
         repair_tail(run_dir / SAMPLES_NAME)
-        done = {r.id: r.to_json() for r in read_run(run_dir).records}
+        done = {r.id: r.to_json() for r in load_run(run_dir).records}
     started = (old or {}).get("started_at") or _now()
     invocations = int((old or {}).get("invocations") or 0) + 1
     prior = float((old or {}).get("duration_s") or 0.0)
