@@ -21,6 +21,11 @@ from ._suites import reload_suites
 __all__ = ["Run", "load_run", "read_header", "update_header"]
 
 
+def _no_constant(name: str) -> Any:
+    """Refuse ``NaN`` and ``Infinity``: vabench never writes them, so the header could not be re-written."""
+    raise ValueError(f"it holds {name}, which a run header never does")
+
+
 def read_header(run_dir: str | os.PathLike[str]) -> RunHeader:
     """The typed ``run.json`` of a run folder; `NotARunFolder` when the folder holds no run,
     `DamagedRun` naming the file and field when it cannot be read."""
@@ -28,7 +33,7 @@ def read_header(run_dir: str | os.PathLike[str]) -> RunHeader:
     if not path.exists():
         raise NotARunFolder(not_a_run_message(Path(run_dir)))
     try:
-        data = json.loads(path.read_bytes().decode("utf-8"))
+        data = json.loads(path.read_bytes().decode("utf-8"), parse_constant=_no_constant)
     except UnicodeDecodeError as exc:
         raise damaged(path, f"not UTF-8 text (byte {exc.start})") from None
     except RecursionError:

@@ -77,3 +77,11 @@ def test_the_old_runner_view_keeps_suites_as_names(run_dir):
 
     run = read_run(run_dir)
     assert run.suites == ["t-point", "t-trace", "t-choice"] and run.header.get("status") == "complete"
+
+
+def test_a_header_holding_infinity_is_damaged_not_a_crash_later(run_dir):
+    data = json.loads((run_dir / "run.json").read_text())
+    data["adapter"]["args"]["scale"] = float("inf")  # json.dumps writes Infinity, which vabench never does
+    (run_dir / "run.json").write_text(json.dumps(data))
+    with pytest.raises(DamagedRun, match="run.json: not valid JSON .*Infinity"):
+        load_run(run_dir)
