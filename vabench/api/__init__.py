@@ -7,9 +7,9 @@ summaries are in percent (0–100, as logged); `vabench.metrics` functions retur
 Worked example: docs/python-api.md.
 """
 
+from ..runlog import SAMPLE_COLUMNS, samples_frame
 from ..scoring import SampleScore, score_sample
 from ._evaluate import default_run_dir, evaluate, load_run
-from ._frames import SAMPLE_COLUMNS, samples_frame
 from ._inputs import memory_suite
 
 __all__ = [

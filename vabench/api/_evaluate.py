@@ -6,37 +6,20 @@ import asyncio
 import concurrent.futures
 import logging
 import os
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
 from ..adapter import Adapter
 from ..protocols import Protocol, get_protocol
-from ..runner import Run, RunOptions, execute, preflight, read_run
+from ..runlog import Run, default_run_dir, load_run
+from ..runner import RunOptions, execute, preflight
 from ._inputs import as_adapter, as_suites
 
 __all__ = ["default_run_dir", "evaluate", "load_run"]
 
 _log = logging.getLogger("vabench")
 T = TypeVar("T")
-
-
-def load_run(path: str | os.PathLike[str]) -> Run:
-    """The run folder ``path`` read back: the one place `evaluate` reads what it wrote."""
-    return read_run(path)
-
-
-def default_run_dir(model: str, root: str | os.PathLike[str] = "runs") -> Path:
-    """``runs/<model>-<UTC timestamp>`` (as ``vabench run`` without ``--out``), with ``-2``, ``-3`` …
-    added when that folder exists, so a default folder is always a new run, never a resume."""
-    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in model)
-    base = Path(root) / f"{safe}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
-    path, n = base, 1
-    while path.exists():
-        n += 1
-        path = base.with_name(f"{base.name}-{n}")
-    return path
 
 
 def _synchronously(fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:

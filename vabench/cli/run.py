@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 from ..errors import VabenchError
@@ -46,9 +45,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def default_out(model: str) -> Path:
-    """``runs/<model>-<UTC timestamp>``."""
-    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in model)
-    return Path("runs") / f"{safe}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
+    """``runs/<model>-<UTC timestamp>``, a new folder (see `vabench.runlog.default_run_dir`)."""
+    from ..runlog import default_run_dir
+
+    return default_run_dir(model)
 
 
 def run(args: argparse.Namespace) -> int:

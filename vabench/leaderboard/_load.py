@@ -112,7 +112,7 @@ def load_runs(paths_or_dir: Any, *, breakdown: bool = True, reported: bool = Fal
 def _sample_rows(paths_or_dir: Any, *, raw: bool) -> Any:
     import pandas as pd
 
-    from ..api import load_run, samples_frame
+    from ..runlog import load_run, samples_frame
 
     frames = []
     for run in read_headers(paths_or_dir):

@@ -24,12 +24,14 @@ from ._files import (
     LOCK_NAME,
     SAMPLES_NAME,
     damaged,
+    default_run_dir,
     holds_run,
     locked,
     not_a_run_message,
     write_json_atomic,
     write_text_atomic,
 )
+from ._frames import SAMPLE_COLUMNS, samples_frame
 from ._header import SCHEMA_VERSION, RunHeader, SuiteEntry, now_iso
 from ._label import LabelledRun, folder_names, label_runs, run_label
 from ._record import Record
@@ -39,6 +41,7 @@ from ._suites import IN_MEMORY_VERSION, folder_candidates, recorded_source, relo
 
 __all__ = [
     "EXECUTION",
+    "SAMPLE_COLUMNS",
     "EXTENSIONS",
     "EXTENSION_FIELDS",
     "EXTENSION_FILES",
@@ -58,6 +61,7 @@ __all__ = [
     "SuiteEntry",
     "damaged",
     "dedupe",
+    "default_run_dir",
     "dumps_line",
     "folder_candidates",
     "folder_names",
@@ -75,6 +79,7 @@ __all__ = [
     "reload_suites",
     "repair_tail",
     "run_label",
+    "samples_frame",
     "update_header",
     "write_json_atomic",
     "write_judge_rows",

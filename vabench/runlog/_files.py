@@ -1,4 +1,5 @@
-"""The run folder on disk: its file names, atomic writes, the header lock, and `holds_run`.
+"""The run folder on disk: its file names, atomic writes, the header lock, `holds_run`, and the
+name of a new run folder when none is given.
 
 Every writer of a run folder goes through here, so a reader never sees half a file and two
 commands adding results to one header (``judge`` and ``execute``) never lose each other's.
@@ -10,6 +11,7 @@ import contextlib
 import json
 import os
 import tempfile
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, TextIO
@@ -21,6 +23,7 @@ __all__ = [
     "LOCK_NAME",
     "SAMPLES_NAME",
     "damaged",
+    "default_run_dir",
     "holds_run",
     "locked",
     "not_a_run_message",
@@ -102,3 +105,15 @@ def locked(run_dir: Path) -> Iterator[None]:
         except ImportError:  # pragma: no cover - not POSIX
             pass
         yield
+
+
+def default_run_dir(model: str, root: str | os.PathLike[str] = "runs") -> Path:
+    """``runs/<model>-<UTC timestamp>`` (as ``vabench run`` without ``--out``), with ``-2``, ``-3`` …
+    added when that folder exists, so a default folder is always a new run, never a resume."""
+    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in model)
+    base = Path(root) / f"{safe}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
+    path, n = base, 1
+    while path.exists():
+        n += 1
+        path = base.with_name(f"{base.name}-{n}")
+    return path

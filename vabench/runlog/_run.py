@@ -95,8 +95,8 @@ class Run:
 
     def samples_df(self, *, raw: bool = False) -> Any:
         """One row per sample as a pandas DataFrame (metrics as logged: accuracy in percent);
-        the model's ``raw`` answers too when asked. See `vabench.api.samples_frame`."""
-        from ..api import samples_frame
+        the model's ``raw`` answers too when asked. See `vabench.runlog.samples_frame`."""
+        from ._frames import samples_frame
 
         return samples_frame(self, raw=raw)
 

@@ -15,7 +15,8 @@ from vabench.adapters.baselines import CenterAdapter, RandomAdapter
 import vabench
 from vabench import ImageRef, Region, Sample
 from vabench.api import default_run_dir, evaluate
-from vabench.runner import Run, SetupError, rescore
+from vabench.runlog import Run
+from vabench.runner import SetupError, rescore
 from vabench.suites import load_suite
 
 
@@ -32,7 +33,7 @@ def test_a_model_name_and_suite_names(tmp_path):
     run = evaluate("center", ["mini-point", "mini-trace", "mini-point"], out=tmp_path / "r", limit=4, progress=False)
     assert isinstance(run, Run) and run.status == "complete" and run.path == tmp_path / "r"
     assert run.header["adapter"]["name"] == "center" and run.header["adapter"]["args"] == {"seed": 0}
-    assert sorted(run.suites) == ["mini-point", "mini-trace"] and len(run.records) == 8
+    assert run.suite_names == ["mini-point", "mini-trace"] and len(run.records) == 8
     assert run.summary["mini-point"]["accuracy"]["n"] == 4
     assert json.loads((tmp_path / "r" / "run.json").read_text())["status"] == "complete"
 

@@ -6,7 +6,7 @@ import pytest
 
 import vabench
 from vabench.api import SAMPLE_COLUMNS, evaluate, samples_frame
-from vabench.runner import Record, Run
+from vabench.runlog import Record, Run
 from vabench.scoring import _sample
 
 

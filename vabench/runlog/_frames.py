@@ -5,8 +5,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from ..runner import Record, Run
 from ..scoring import TRACE_METRICS
+from ._record import Record
 
 __all__ = ["SAMPLE_COLUMNS", "samples_frame"]
 
@@ -29,7 +29,7 @@ def _metric_names(records: tuple[Record, ...]) -> list[str]:
     return known + sorted(found - set(known))
 
 
-def samples_frame(run: Run, *, raw: bool = False, columns: Mapping[str, Any] | None = None) -> Any:
+def samples_frame(run: Any, *, raw: bool = False, columns: Mapping[str, Any] | None = None) -> Any:
     """One row per sample of ``run`` (a pandas DataFrame): suite, id, task, status, ``stage``
     (``request`` or ``scoring`` for an error), reason, group, subtask, counted, latency_s,
     cached, then one float column per metric as the run log records it (``accuracy`` in percent,
