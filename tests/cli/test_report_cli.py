@@ -66,3 +66,12 @@ def test_leaderboard_and_compare(runs):
     cmp = F.vabench("compare", str(runs / "runs" / "oracle"), str(runs / "runs" / "center"), cwd=runs)
     assert "excludes 0" in cmp.stdout and "t-trace" in cmp.stdout and "mae" in cmp.stdout
     F.vabench("leaderboard", "--out", str(runs / "rep3"), cwd=runs, check=2)
+
+
+def test_leaderboard_refuses_to_write_into_a_run_folder(runs):
+    run = runs / "runs" / "oracle"
+    before = sorted(p.name for p in run.iterdir())
+    proc = F.vabench("leaderboard", str(run), "--out", str(run), "--gallery", "0", cwd=runs, check=2)
+    assert proc.stderr.strip() == (f"vabench leaderboard: error: --out {run} holds a run; give the leaderboard a "
+                                   "folder of its own (default reports/)")
+    assert sorted(p.name for p in run.iterdir()) == before

@@ -32,6 +32,10 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("give run folders (vabench leaderboard runs/a runs/b) or --runs DIR holding them")
     if args.gallery < 0:
         raise UsageError(f"--gallery must be 0 or more, got {args.gallery}")
+    from ..runlog import holds_run
+
+    if holds_run(args.out):  # a leaderboard never goes into a run folder: its files would mix with the run's
+        raise UsageError(f"--out {args.out} holds a run; give the leaderboard a folder of its own (default reports/)")
     with as_usage(FileNotFoundError, ValueError):
         written = write_leaderboard(sources, args.out, reported=not args.no_reported, gallery=args.gallery,
                                     charts=not args.no_charts, data_dir=args.data_dir)
