@@ -78,6 +78,12 @@ def test_wheel_holds_the_data_and_only_the_vabench_namespace(dists):
         assert shipped - set(names) == set()
     meta = next(n for n in names if n.endswith(".dist-info/METADATA"))
     assert "License-Expression: Apache-2.0" in zipfile.ZipFile(wheel).read(meta).decode()
+    # every module of the tree is in the wheel: a package missing from pyproject's list is not
+    modules = {f"{prefix}/{p.relative_to(folder).as_posix()}"
+               for folder, prefix in ((ROOT / "vabench", "vabench"), (ROOT / "adapters", "vabench/adapters"),
+                                      (ROOT / "metrics", "vabench/metrics"))
+               for p in folder.rglob("*.py") if "__pycache__" not in p.parts}
+    assert modules - set(names) == set()
 
 
 def test_sdist_holds_what_the_tests_need(dists):
