@@ -1,5 +1,6 @@
 """The DINOv2 Predictor baseline (SPEC §7): a trace / affordance-point regressor, its training
-loop, checkpoint I/O and the ``dinov2-predictor`` adapter.
+loop, checkpoint I/O, the ``dinov2-predictor`` adapter and the training job behind
+``vabench train`` (`TrainJob`, `run_job`).
 
 Importing this package does not import torch; the torch-backed names (`DinoV2Predictor`,
 `train`, `load_checkpoint`, ...) are loaded on first use and, without torch, fail with the
@@ -13,9 +14,23 @@ from typing import Any
 
 from ._adapter import CHECKPOINT_ROOT, DinoV2PredictorAdapter, shipped_checkpoint
 from .config import INSTALL_HINT, PredictorConfig, TrainConfig
+from .job import (
+    DEFAULT_EVAL_SUITES,
+    DEFAULT_TRAIN_SUITES,
+    JobResult,
+    TrainJob,
+    compared_to_center,
+    run_job,
+)
 
 __all__ = [
     "CHECKPOINT_ROOT",
+    "DEFAULT_EVAL_SUITES",
+    "DEFAULT_TRAIN_SUITES",
+    "JobResult",
+    "TrainJob",
+    "compared_to_center",
+    "run_job",
     "DinoV2Predictor",
     "DinoV2PredictorAdapter",
     "PredictorConfig",

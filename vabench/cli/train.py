@@ -1,6 +1,8 @@
 """``vabench train dinov2-predictor``: train the DINOv2 Predictor baseline and write a checkpoint.
 
-torch is imported only inside :func:`run`, so ``vabench --help`` works without the extra.
+Parses the options into a `TrainJob`, runs it (`vabench.adapters.dinov2_predictor.run_job`)
+and prints its test report. torch is imported only when the job runs, so ``vabench --help``
+works without the extra.
 """
 
 from __future__ import annotations
@@ -8,18 +10,27 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from . import EXIT_FAILED, EXIT_OK, UsageError
+from . import EXIT_FAILED, EXIT_OK, as_usage
 
-__all__ = ["HELP", "add_arguments", "run", "compared_to_center", "MODELS", "DEFAULT_EVAL_SUITES"]
+__all__ = ["HELP", "add_arguments", "run", "MODELS"]
 
 HELP = "train a model that ships with vabench (the DINOv2 Predictor baseline) and write a checkpoint"
 MODELS = ("dinov2-predictor",)
-#: Suite scored after training when --eval-suite is not given (per task).
-DEFAULT_EVAL_SUITES = {"trace": "mini-trace", "point": "mini-point"}
-_INSTALL = 'pip install "vabench[torch]" (on a CPU-only machine first `pip install torch==2.13.0`)'
+#: Names that lived here before the training job moved to its package; re-exported from there.
+_MOVED = ("compared_to_center", "DEFAULT_EVAL_SUITES")
+
+
+def __getattr__(name: str) -> Any:
+    """The moved names, imported on first use so building the command line stays fast."""
+    if name in _MOVED:
+        from vabench.adapters.dinov2_predictor import DEFAULT_EVAL_SUITES, compared_to_center
+
+        return {"compared_to_center": compared_to_center, "DEFAULT_EVAL_SUITES": DEFAULT_EVAL_SUITES}[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,12 +60,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
-def _samples(name: str) -> list[Any]:
-    from ..suites import load_suite
-
-    return list(load_suite(name).samples)
-
-
 def _options(args: argparse.Namespace) -> dict[str, Any]:
     given = {
         "seed": args.seed,
@@ -70,13 +75,10 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
     return {k: v for k, v in given.items() if v is not None}
 
 
-def _suites(args: argparse.Namespace) -> list[str]:
-    return args.suite or ["mini-train"]
-
-
-def _command(args: argparse.Namespace) -> str:
+def _command(args: argparse.Namespace, suites: tuple[str, ...]) -> str:
+    """The command line that makes this checkpoint again, recorded in its manifest."""
     parts = ["vabench", "train", args.model]
-    for suite in _suites(args):
+    for suite in suites:
         parts += ["--suite", suite]
     parts += ["--task", args.task, "--out", str(args.out)]
     for flag in ("seed", "epochs", "batch_size", "lr", "limit"):
@@ -88,26 +90,9 @@ def _command(args: argparse.Namespace) -> str:
     return shlex.join(parts)
 
 
-def _test_report(model: Any, task: str, suite: str, seed: int) -> dict[str, Any]:
-    from vabench.adapters.dinov2_predictor.evaluate import (
-        center_pixels,
-        predict_pixels,
-        sample_scores,
-        summarize,
-    )
-
-    samples = [s for s in _samples(suite) if s.task == task]
-    if not samples:
-        raise UsageError(f"--eval-suite {suite} has no {task} items; name another or pass --eval-suite none")
-    ours = sample_scores(samples, predict_pixels(model, samples), task)
-    center = sample_scores(samples, [center_pixels(s, model.config.num_queries) for s in samples], task)
-    report: dict[str, Any] = {"suite": suite, "n": len(samples), "model": summarize(ours, seed), "center": summarize(center, seed)}
-    if task == "trace":
-        report["mae_reduction_vs_center"] = round(1.0 - float(ours["mae"].mean() / center["mae"].mean()), 4)
-    return report
-
-
 def _print_report(report: dict[str, Any]) -> None:
+    from vabench.adapters.dinov2_predictor import compared_to_center
+
     print(f"\n{report['suite']} ({report['n']} items), mean [95% bootstrap CI]:")
     for who in ("model", "center"):
         cells = [f"{k} {v['value']:.2f} [{v['ci_low']:.2f}, {v['ci_high']:.2f}]" for k, v in report[who].items()]
@@ -116,54 +101,22 @@ def _print_report(report: dict[str, Any]) -> None:
         print("  " + compared_to_center(report["mae_reduction_vs_center"]))
 
 
-def compared_to_center(reduction: float) -> str:
-    """The MAE against the centre baseline in plain words (``reduction`` = 1 − ours / centre)."""
-    pct = abs(100 * reduction)
-    if pct < 0.05:
-        return "MAE the same as the center baseline's: the model has learned nothing the image centre does not give"
-    if reduction > 0:
-        return f"MAE {pct:.1f}% lower than the center baseline's (better)"
-    return f"MAE {pct:.1f}% higher than the center baseline's: worse than always answering the image centre"
-
-
 def run(args: argparse.Namespace) -> int:
-    try:
-        import torch  # noqa: F401
+    from vabench.adapters.dinov2_predictor import PredictorConfig, TrainConfig, TrainJob, run_job
 
-        from vabench.adapters.dinov2_predictor import PredictorConfig, TrainConfig, train
-        from vabench.adapters.dinov2_predictor.checkpoint import write_manifest
-    except ImportError as exc:
-        print(f"vabench train: torch is not installed ({exc.name}); {_INSTALL}", file=sys.stderr)
-        return EXIT_FAILED
-    if args.out.exists() and any(args.out.iterdir()) and not (args.out / "manifest.json").is_file():
-        raise UsageError(f"--out {args.out} exists and is not a checkpoint folder; name a new or empty folder")
-    try:
+    with as_usage(ValueError):
         config = PredictorConfig(task=args.task, source=args.source, vision_path=args.vision, text_path=args.text)
         options = TrainConfig(**_options(args))
-    except ValueError as exc:
-        raise UsageError(str(exc)) from exc
-    if args.device.startswith("cuda") and not torch.cuda.is_available():
-        raise UsageError("--device cuda asked for, but torch sees no CUDA GPU; use --device cpu")
-    samples = [s for name in _suites(args) for s in _samples(name)]
-    samples = samples[: args.limit] if args.limit else samples
-    from vabench.adapters.dinov2_predictor.training import planned_steps
-
-    n_task = sum(1 for s in samples if s.task == args.task)
-    if n_task >= 2:
-        n_train, steps = planned_steps(n_task, options)
-        print(f"training {args.model} ({args.task}, {args.source} encoders, {args.device}) on {n_train} items: "
-              f"{steps} steps ({options.epochs} epoch{'s' if options.epochs != 1 else ''} of {steps // options.epochs} batches of {options.batch_size}); "
-              "the time per step is measured on the first steps", file=sys.stderr, flush=True)
+        job = TrainJob(out=args.out, config=config, options=options, suites=tuple(args.suite or ()),
+                       limit=args.limit, eval_suite=args.eval_suite)
+    job = replace(job, command=_command(args, job.suites))
     try:
-        result = train(samples, config, options, args.out, suite="+".join(_suites(args)))
-    except ValueError as exc:
-        raise UsageError(str(exc)) from exc
-    manifest = dict(result.manifest, command=_command(args))
-    eval_suite = args.eval_suite or DEFAULT_EVAL_SUITES[args.task]
-    if eval_suite.lower() != "none":
-        manifest["test"] = _test_report(result.model, args.task, eval_suite, args.seed)
-        _print_report(manifest["test"])
-    write_manifest(args.out, manifest)
+        result = run_job(job)
+    except ImportError as exc:
+        print(f"vabench train: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    if result.test is not None:
+        _print_report(result.test)
     val = ", ".join(f"{k} {v:.2f}" for k, v in result.validation.items())
     print(f"wrote {args.out} ({val}; {result.seconds:.0f} s)")
     return EXIT_OK

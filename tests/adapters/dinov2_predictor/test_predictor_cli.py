@@ -13,7 +13,7 @@ from vabench.cli import main
 def fake_suites(monkeypatch, sample_factory):
     suites = {"fake-train": sample_factory(10, seed=3), "fake-more": sample_factory(4, seed=5),
               "fake-test": sample_factory(6, seed=4)}
-    monkeypatch.setattr("vabench.cli.train._samples", lambda name: suites[name])
+    monkeypatch.setattr("vabench.adapters.dinov2_predictor.job.load_samples", lambda name: suites[name])
     return suites
 
 
@@ -50,7 +50,7 @@ def test_train_command_writes_a_documented_checkpoint(tmp_path, fake_suites, cap
     (0.0001, "MAE the same as the center baseline's"),
 ])
 def test_the_final_line_compares_to_center_in_plain_words(reduction, words):
-    from vabench.cli.train import compared_to_center
+    from vabench.adapters.dinov2_predictor import compared_to_center
 
     assert compared_to_center(reduction).startswith(words)
 
