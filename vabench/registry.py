@@ -1,12 +1,12 @@
 """One registry for every extension kind: suites, adapters, protocols, model presets, answer
-syntaxes and coordinate conventions (STYLE §3–4).
+syntaxes, coordinate conventions and scorers (post-run steps, `vabench.scorer`) (STYLE §3–4).
 
 Entries are keyed by ``(kind, name)``. A target is either the object itself or a lazy
 ``"module:attr"`` string imported on first use, so the core never imports heavy packages
 at start-up. The built-in entries live in ``vabench._builtins`` and are read the first time a
 kind is used; third-party packages add entries through the entry-point group of each kind
 (``vabench.adapters``, ``vabench.suites``, ``vabench.protocols``, ``vabench.presets``,
-``vabench.syntaxes``, ``vabench.conventions``). Built objects remember their :class:`Spec`.
+``vabench.syntaxes``, ``vabench.conventions``, ``vabench.scorers``). Built objects remember their :class:`Spec`.
 """
 
 from __future__ import annotations
@@ -54,6 +54,7 @@ _KINDS: dict[str, _Kind] = {
     "preset": _Kind("presets", "model preset"),
     "syntax": _Kind("syntaxes", "answer syntax"),
     "convention": _Kind("conventions", "coordinate convention"),
+    "scorer": _Kind("scorers"),
 }
 KINDS: tuple[str, ...] = tuple(_KINDS)
 

@@ -4,8 +4,13 @@ Pure functions over NumPy arrays, in the camera frame (x right, y down, z forwar
 pinhole ``back_project`` / ``project``, ``read_depth`` / ``depth_at``, ``affordance_target``,
 shortest-path ``lift_trace``, spline ``densify``, JSON ``waypoints``; and the "doing" score
 (``doing_score``, ``summarize``) that measures the executed motion against a scene's geometry.
+
+Two entry points behind ``vabench execute``: the registered post-run step ``doing``
+(`DoingScorer`, `execute_run`) scores a whole run; `execute_answer` (with `read_intrinsics`)
+turns one answer into waypoints.
 """
 
+from ._answer import ExecutedAnswer, execute_answer, read_intrinsics
 from ._camera import (
     ExecutorError,
     as_intrinsics,
@@ -29,6 +34,7 @@ from ._doing import (
 )
 from ._lift import LiftResult, Target, affordance_target, lift_trace, path_length
 from ._path import TOP_DOWN, clearance, densify, transform, waypoints
+from ._step import DoingScorer, ExecutionResult, execute_run
 
 __all__ = [
     "ExecutorError",
@@ -58,4 +64,10 @@ __all__ = [
     "gt_target",
     "has_scene",
     "summarize",
+    "DoingScorer",
+    "ExecutionResult",
+    "execute_run",
+    "ExecutedAnswer",
+    "execute_answer",
+    "read_intrinsics",
 ]

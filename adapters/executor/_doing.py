@@ -10,6 +10,8 @@ import numpy as np
 from vabench.metrics import METRICS, MetricInfo, mean_block
 from vabench.metrics.catalog import EXEC_PREFIX
 
+from vabench.errors import SetupError
+
 from ._camera import ExecutorError, as_intrinsics, back_project, depth_at, project, read_depth
 from ._lift import affordance_target, lift_trace, path_length
 from ._path import clearance, densify
@@ -36,6 +38,16 @@ class DoingOptions:
     end_zone_m: float = 0.02  # path within this arc length of either end is left out of clearance
     choose: str = "median"
     radius: int = 2
+
+    def __post_init__(self) -> None:
+        if not self.threshold_m > 0:
+            raise SetupError(f"the doing score's threshold_m must be a positive number of metres, got {self.threshold_m!r}")
+        for name in ("min_range", "end_zone_m"):
+            if not getattr(self, name) >= 0:
+                raise SetupError(f"the doing score's {name} must be a non-negative number of metres, "
+                                 f"got {getattr(self, name)!r}")
+        if not isinstance(self.samples, int) or self.samples < 2:
+            raise SetupError(f"the doing score's samples must be a whole number of at least 2, got {self.samples!r}")
 
 
 @dataclass(frozen=True, eq=False)

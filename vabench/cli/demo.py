@@ -96,10 +96,11 @@ def run(args: argparse.Namespace) -> int:
     print(f"\nrun folders: {', '.join(str(res.run_dir) for _, res in results)}")
     if not args.no_report:
         from ..leaderboard import write_leaderboard
-        from .execute import execute_run
+        from ._steps import build_step, run_step
 
+        doing = build_step("doing")
         for _, res in results:
-            execute_run(res.run_dir)
+            run_step(doing, res.run_dir)
         written = write_leaderboard([res.run_dir for _, res in results], args.reports, gallery=args.gallery)
         print(f"executor scores added to each run; leaderboard: {written['markdown']}, {written['html']}")
     bad = [model for model, res in results if res.status != "complete"]

@@ -1,10 +1,10 @@
-"""``vabench execute``: the "doing" score of a run, or 3D waypoints for one answer (SPEC §8)."""
+"""``vabench execute``: the "doing" score of a run (the registered scorer ``doing``), or 3D
+waypoints for one answer (`vabench.adapters.executor.execute_answer`) (SPEC §8)."""
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -12,11 +12,22 @@ from typing import Any
 from vabench.metrics.catalog import EXEC_PREFIX as METRIC_PREFIX
 
 from . import EXIT_FAILED, EXIT_OK, EXIT_PARTIAL, UsageError
+from ._steps import build_step, print_step, run_step
 
-__all__ = ["HELP", "add_arguments", "run", "execute_run", "print_execution", "read_intrinsics", "METRIC_PREFIX"]
+__all__ = ["HELP", "add_arguments", "run", "print_execution", "METRIC_PREFIX"]
 
 HELP = "execute visual aids in 3D: a run's doing score (end error, success, clearance), or waypoints for one answer"
+#: Names that lived here before the library moved to the executor; re-exported from there.
+_MOVED = ("execute_run", "read_intrinsics")
 
+
+def __getattr__(name: str) -> Any:
+    """The moved names, imported on first use (the executor pulls in SciPy)."""
+    if name in _MOVED:
+        from vabench.adapters.executor import execute_run, read_intrinsics
+
+        return {"execute_run": execute_run, "read_intrinsics": read_intrinsics}[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -56,86 +67,18 @@ def run(args: argparse.Namespace) -> int:
     return _single_mode(args)
 
 
-# -- one answer ---------------------------------------------------------------------------------
-def read_intrinsics(path: str | Path) -> list[list[float]]:
-    """K from a JSON file: a 3×3 list, ``{"K": [[...]]}`` / ``{"intrinsics": ...}``, or fx/fy/cx/cy."""
-    from vabench.adapters.executor import ExecutorError, as_intrinsics
-
-    try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise UsageError(f"cannot read intrinsics file {path}: {exc.strerror or exc}") from exc
-    except json.JSONDecodeError as exc:
-        raise UsageError(f"intrinsics file {path} is not JSON ({exc}); write [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]") from exc
-    if isinstance(data, dict):
-        if "K" in data or "intrinsics" in data:
-            data = data.get("K", data.get("intrinsics"))
-        elif {"fx", "fy", "cx", "cy"} <= set(data):
-            data = [[data["fx"], data.get("skew", 0.0), data["cx"]], [0.0, data["fy"], data["cy"]], [0.0, 0.0, 1.0]]
-        else:
-            raise UsageError(f"intrinsics file {path} has keys {sorted(data)}; expected K, intrinsics, or fx, fy, cx, cy")
-    try:
-        return as_intrinsics(data).tolist()
-    except ExecutorError as exc:
-        raise UsageError(f"intrinsics file {path}: {exc}") from exc
-
-
-def _parse_answer(text: str, args: argparse.Namespace, width: int, height: int) -> Any:
-    try:
-        from vabench.answers import parse
-    except ImportError as exc:
-        raise UsageError(f"answer parsing is unavailable (vabench.answers: {exc}); reinstall vabench") from exc
-    return parse(text, syntax=args.syntax, convention=args.convention, width=width, height=height, task=args.task)
-
-
 def _single_mode(args: argparse.Namespace) -> int:
-    from vabench.adapters.executor import (
-        ExecutorError,
-        affordance_target,
-        densify,
-        lift_trace,
-        read_depth,
-        waypoints,
-    )
-    from vabench.sample import ImageError, ImageRef
+    from vabench.adapters.executor import execute_answer
 
-    try:
-        width, height = ImageRef(path=Path(args.image)).size()
-    except ImageError as exc:
-        raise UsageError(str(exc)) from exc
-    K = read_intrinsics(args.intrinsics)
-    try:
-        depth = read_depth(Path(args.depth), args.depth_scale)
-    except ExecutorError as exc:
-        raise UsageError(str(exc)) from exc
-    if depth.shape != (height, width):
-        raise UsageError(
-            f"depth image is {depth.shape[1]}x{depth.shape[0]} but the scene image is {width}x{height}; "
-            "the depth must be registered to the colour image"
-        )
     text = sys.stdin.read() if args.answer == "-" else args.answer
-    answer = _parse_answer(text, args, width, height)
-    if not answer.ok:
-        print(f"vabench execute: the answer did not parse ({answer.status}: {answer.reason})", file=sys.stderr)
-        return EXIT_FAILED
-    try:
-        if args.task == "trace":
-            if answer.trace is None:
-                raise ExecutorError("the answer has no trace; use --task point for an affordance answer")
-            lifted = lift_trace(answer.trace, depth, K, args.min_range)
-            if not lifted.converged:
-                print(f"vabench execute: warning: {lifted.message}", file=sys.stderr)
-            if args.spacing is not None:
-                path = densify(lifted.xyz, spacing_m=args.spacing)
-            else:
-                path = densify(lifted.xyz, n=max(args.samples or 50, len(lifted.xyz)))
-        else:
-            path = affordance_target(answer.box, answer.points, depth=depth, K=K).xyz[None, :]
-        result = {"frame": "camera", "task": args.task, "waypoints": waypoints(path, args.orientation)}
-    except ExecutorError as exc:
-        print(f"vabench execute: error: {exc}", file=sys.stderr)
-        return EXIT_FAILED
-    text_out = json.dumps(result, indent=2)
+    # ExecutorError (the answer does not parse or cannot be lifted) → 1, UsageError → 2: vabench.cli.main
+    executed = execute_answer(text, image=args.image, depth=args.depth, intrinsics=args.intrinsics,
+                              syntax=args.syntax, convention=args.convention, task=args.task,
+                              depth_scale=args.depth_scale, min_range=args.min_range, samples=args.samples,
+                              spacing_m=args.spacing, orientation=args.orientation)
+    if executed.warning:
+        print(f"vabench execute: warning: {executed.warning}", file=sys.stderr)
+    text_out = json.dumps(executed.plan, indent=2)
     if args.out:
         Path(args.out).write_text(text_out + "\n", encoding="utf-8")
     else:
@@ -143,104 +86,10 @@ def _single_mode(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-# -- a run folder -------------------------------------------------------------------------------
-def _clean(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
-def execute_run(run_dir: str | Path, threshold_m: float = 0.05, min_range: float = 0.05,
-                data_dir: str | Path | None = None) -> dict[str, Any]:
-    """Score every sample with depth and intrinsics, add ``exec_*`` metrics to ``run.json``.
-
-    Returns ``summary`` ({suite: {metric: {...}}}), per-sample ``rows``, ``skipped``
-    ({suite: reason} for suites or scenes that failed) and ``without_scene`` (suites with
-    no depth and intrinsics, which have nothing to execute).
-    For ``vabench run --execute`` and notebooks; the CLI prints what it returns.
-    """
-    from vabench.adapters.executor import (
-        DoingOptions,
-        ExecutorError,
-        Scene,
-        doing_score,
-        has_scene,
-        summarize,
-    )
-    from vabench.errors import RunLogError, SuiteLoadError
-    from vabench.runlog import load_run
-
-    try:
-        run = load_run(run_dir)
-    except RunLogError as exc:
-        raise UsageError(str(exc)) from exc
-    opts = DoingOptions(threshold_m=threshold_m, min_range=min_range)
-    summary: dict[str, dict[str, Any]] = {}
-    rows_out: list[dict[str, Any]] = []
-    skipped: dict[str, str] = {}
-    without_scene: list[str] = []
-    for suite, records in sorted(run.by_suite().items()):
-        try:
-            samples = {sid: s for (_, sid), s in run.samples(data_dir, [suite]).items()}
-        except SuiteLoadError as exc:  # a suite that cannot be loaded is reported, not fatal
-            skipped[suite] = str(exc)
-            continue
-        rows = []
-        for rec in sorted(records, key=lambda r: str(r.id)):  # intervals must not depend on completion order
-            sample = samples.get(str(rec.id))
-            if rec.status == "error" or sample is None or sample.task not in ("trace", "point") or not has_scene(sample):
-                continue  # errors are retried on resume, not scored
-            try:
-                scene = Scene.from_sample(sample)
-                row = doing_score(sample, rec.parsed or {"status": "empty"}, scene, opts)
-            except ExecutorError as exc:  # the scene itself is broken: say so, do not score it
-                skipped.setdefault(suite, f"sample {sample.id}: {exc}")
-                continue
-            rows.append(row)
-            rows_out.append({"suite": suite, "id": sample.id, **{k: _clean(v) for k, v in row.items()}})
-        if rows:
-            summary[suite] = summarize(rows)
-        elif suite not in skipped:
-            without_scene.append(suite)
-    if summary:
-        _add_to_header(Path(run_dir), summary, opts)
-    return {"summary": summary, "rows": rows_out, "skipped": skipped, "without_scene": without_scene}
-
-
-def _add_to_header(run_dir: Path, summary: dict[str, Any], opts: Any) -> None:
-    from vabench.adapters.executor import EXECUTION_INFO
-    from vabench.runlog import update_header
-
-    blocks = {suite: {METRIC_PREFIX + k: v for k, v in m.items()} for suite, m in summary.items()}
-    execution = {
-        "threshold_m": opts.threshold_m,
-        "min_range_m": opts.min_range,
-        "samples": opts.samples,
-        "end_zone_m": opts.end_zone_m,
-        "metrics": {m.name: m.to_json() for m in EXECUTION_INFO.values()},
-    }
-    update_header(run_dir, summary=blocks, execution=execution)
-
-
-def _fmt(cell: dict[str, Any] | None, digits: int) -> str:
-    if not cell or cell.get("value") is None:
-        return "—"
-    return f"{cell['value']:.{digits}f}"
-
-
-def print_execution(result: dict[str, Any], threshold_m: float, run_dir: str | Path) -> None:
-    """The executor's table per suite (what `execute_run` returns), for ``execute`` and ``run --execute``."""
-    cols = [("executed", 1), ("success", 1), ("end_error_m", 3), ("min_clearance_m", 3), ("path_ratio", 2)]
-    print(f"{'suite':<24}{'n':>6}" + "".join(f"{c:>17}" for c, _ in cols))
-    for suite, metrics in result["summary"].items():
-        n = metrics["executed"]["n"]
-        print(f"{suite:<24}{n:>6}" + "".join(f"{_fmt(metrics.get(c), d):>17}" for c, d in cols))
-    print(f"success = end point within {threshold_m:g} m of the goal; metrics added to {Path(run_dir) / 'run.json'}"
-          if result["summary"] else "no sample could be scored")
-    if result["without_scene"]:
-        print(f"not executed (no depth and intrinsics): {', '.join(result['without_scene'])}")
-    for suite, reason in result["skipped"].items():
-        print(f"vabench execute: {suite}: {reason}", file=sys.stderr)
+def print_execution(result: Any, threshold_m: float | None = None, run_dir: str | Path | None = None) -> None:
+    """The doing score's table (an `ExecutionResult`) on stdout, skipped suites on stderr.
+    ``threshold_m`` and ``run_dir`` are read from the result; they stay for older callers."""
+    print_step(build_step("doing"), result, "execute")
 
 
 def _run_dir_mode(args: argparse.Namespace) -> int:
@@ -252,12 +101,13 @@ def _run_dir_mode(args: argparse.Namespace) -> int:
         target = Path(args.out)
         if target.is_dir() or (holds_run(target.parent) and target.name in (HEADER_NAME, SAMPLES_NAME, *EXTENSION_FILES)):
             raise UsageError(f"--out {args.out} would replace a run's file or a folder; name a new .jsonl file")
-    result = execute_run(args.run_dir, threshold_m=args.threshold, min_range=args.min_range, data_dir=args.data_dir)
+    doing = build_step("doing", threshold_m=args.threshold, min_range=args.min_range)
+    result = run_step(doing, args.run_dir, data_dir=args.data_dir)
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:
-            for row in result["rows"]:
+            for row in result.rows:
                 fh.write(json.dumps(row) + "\n")
-    print_execution(result, args.threshold, args.run_dir)
-    if not result["summary"]:
+    print_step(doing, result, "execute")
+    if not result.summary:
         return EXIT_FAILED
-    return EXIT_PARTIAL if result["skipped"] else EXIT_OK
+    return EXIT_PARTIAL if result.incomplete else EXIT_OK

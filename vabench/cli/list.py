@@ -1,8 +1,9 @@
 """``vabench list``: every registered name of every extension kind, with a one-line description.
 
-One command for all kinds (suites, adapters, protocols, presets, syntaxes, conventions) rather
-than one per kind: `vabench suites` and `vabench models` stay for what only they show (where a
-suite's data is, what a model needs), this is the registry's own table of contents.
+One command for all kinds (suites, adapters, protocols, presets, syntaxes, conventions,
+scorers) rather than one per kind: `vabench suites` and `vabench models` stay for what only
+they show (where a suite's data is, what a model needs), this is the registry's own table of
+contents.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from . import EXIT_OK
 
 __all__ = ["HELP", "add_arguments", "run"]
 
-HELP = "list what is registered: suites, adapters, protocols, presets, answer syntaxes, coordinate conventions"
+HELP = "list what is registered: suites, adapters, protocols, presets, answer syntaxes, coordinate conventions, scorers"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

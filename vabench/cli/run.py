@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..errors import VabenchError
 from . import EXIT_FAILED, EXIT_OK, EXIT_PARTIAL, UsageError
+from ._steps import build_step, print_step, run_step
 
 HELP = "run a model on suites into a run folder (resumable), parse and score every answer"
 
@@ -71,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
                             cache=False if args.no_cache else None, seed=args.seed)
     suites, note = resolve_suites(args.suite, adapter, args.data_dir)
     notes = preflight(adapter, suites)
+    steps = [build_step("doing", threshold_m=args.execute_threshold)] if args.execute else []
     from ..judge import spec_from_args
 
     spec_from_args(args)  # a bad judge option fails now, before the model is paid for
@@ -91,19 +93,19 @@ def run(args: argparse.Namespace) -> int:
               f"then run the same command again with --out {out} to resume", file=sys.stderr)
         return EXIT_FAILED
     header = result.header
-    executed = header.get("execution") if isinstance(header.get("execution"), dict) else None
-    refresh = executed is not None and result.new_records > 0  # new answers: recompute the doing score
-    if args.execute and not result.interrupted:
-        from .execute import execute_run, print_execution
+    step_code = EXIT_OK
+    if not result.interrupted:
+        chosen = {scorer.spec.name for scorer in steps}
+        if result.new_records > 0:  # new answers: steps the run recorded (the doing score) run again
+            from ..runlog import load_run
+            from ..scorer import refreshed_on_resume
 
-        print_execution(execute_run(out, threshold_m=args.execute_threshold, data_dir=args.data_dir),
-                        args.execute_threshold, out)
-    elif refresh and not result.interrupted:  # as the run's earlier `vabench execute` did
-        from .execute import execute_run
-
-        execute_run(out, threshold_m=float(executed.get("threshold_m", 0.05)),
-                    min_range=float(executed.get("min_range_m", 0.05)), data_dir=args.data_dir)
-    judge_code = EXIT_OK
+            steps = [*steps, *(s for s in refreshed_on_resume(load_run(out)) if s.spec.name not in chosen)]
+        for scorer in steps:
+            done = run_step(scorer, out, data_dir=args.data_dir)
+            if scorer.spec.name in chosen:  # a refreshed step only updates the run, as its first run printed it
+                print_step(scorer, done, "run")
+                step_code = EXIT_PARTIAL if done.incomplete else step_code
     if getattr(args, "judge", None) and not result.interrupted:
         from ..judge import describe, judge_from_args
 
@@ -113,9 +115,9 @@ def run(args: argparse.Namespace) -> int:
             if judged.errors:
                 print(f"{judged.errors} trace(s) could not be judged; `vabench judge {out} --judge {args.judge} …` "
                       "retries them", file=sys.stderr)
-                judge_code = EXIT_PARTIAL
-    if args.execute or refresh or getattr(args, "judge", None):
-        from ..runner import read_header
+                step_code = EXIT_PARTIAL
+    if not result.interrupted and (steps or getattr(args, "judge", None)):
+        from ..runlog import read_header
 
         header = read_header(out)
     from ..leaderboard import read_headers
@@ -135,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"interrupted: what finished is kept; the same command with --out {out} resumes", file=sys.stderr)
     elif result.status != "complete":
         print(_failed(out, counts["errors"]), file=sys.stderr)
-    return result.exit_code if result.exit_code != EXIT_OK else judge_code
+    return result.exit_code if result.exit_code != EXIT_OK else step_code
 
 
 def _failed(out: Path, errors: int) -> str:
