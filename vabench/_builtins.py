@@ -57,6 +57,7 @@ _LAZY: dict[str, dict[str, tuple[object, str]]] = {
 _SCORERS = {
     "doing": ("vabench.adapters.executor:DoingScorer",
               "the executor's doing score: aids lifted to 3D, end error and success (exec_* metrics)", True),
+    "gpt-score": ("vabench.judge:GptScore", "a multimodal judge rates each predicted trace 1-10 (gpt_score)", False),
 }
 # The choice syntax reads a letter, not aids: its target is called as (text, choices, letters).
 _CHOICE = ("vabench.answers._choice:parse_choice", "the letter of one of the options ((A), B., 'Answer: C', …)")

@@ -1,6 +1,6 @@
-"""The command line is a composition root: library code never imports it, and ``vabench
-execute`` / ``vabench train`` reach the library through its public entry points only (no
-private module, no name a package does not export)."""
+"""The command line is a composition root: library code never imports it, argument parsing
+lives only there, and ``vabench execute`` / ``vabench train`` reach the library through its
+public entry points only (no private module, no name a package does not export)."""
 
 from __future__ import annotations
 
@@ -17,6 +17,8 @@ import vabench.cli
 
 CLI = Path(vabench.cli.__file__).parent
 ROOTS = {"vabench": Path(vabench.__file__).parent, "vabench.adapters": Path(vabench.adapters.__file__).parent}
+#: A ``python -m`` script of its own: its command line is recorded in the bundled suites it writes.
+OWN_SCRIPTS = {ROOTS["vabench"] / "synth" / "bundle.py"}
 
 
 def _modules() -> list[tuple[str, Path]]:
@@ -57,6 +59,12 @@ def test_no_module_outside_the_cli_imports_it():
     assert offenders == []
 
 
+def test_argument_parsing_lives_only_in_the_cli():
+    offenders = [str(path) for package, path in _modules() if not path.is_relative_to(CLI) and path not in OWN_SCRIPTS
+                 and any(module == "argparse" for module, _ in _imports(path, package))]
+    assert offenders == []
+
+
 def _not_entry_points(path: Path) -> list[str]:
     """The imports of a command module that are neither the standard library, the command
     line's own package, nor names in the ``__all__`` of a public vabench module."""
@@ -73,7 +81,7 @@ def _not_entry_points(path: Path) -> list[str]:
     return wrong
 
 
-@pytest.mark.parametrize("command", ["execute", "train"])
+@pytest.mark.parametrize("command", ["execute", "train", "judge"])
 def test_a_thin_command_imports_only_library_entry_points(command):
     assert _not_entry_points(CLI / f"{command}.py") == []
 

@@ -5,10 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 from ..errors import VabenchError
 from . import EXIT_FAILED, EXIT_OK, EXIT_PARTIAL, UsageError
 from ._steps import build_step, print_step, run_step
+from .judge_options import add_judge_arguments, build_judge
 
 HELP = "run a model on suites into a run folder (resumable), parse and score every answer"
 
@@ -40,8 +42,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="after the run, lift each aid to 3D and add the executor's doing score (see vabench execute)")
     parser.add_argument("--execute-threshold", type=float, default=0.05, metavar="M",
                         help="success threshold of --execute in metres (default 0.05)")
-    from ..judge import add_judge_arguments
-
     add_judge_arguments(parser)
 
 
@@ -72,10 +72,7 @@ def run(args: argparse.Namespace) -> int:
                             cache=False if args.no_cache else None, seed=args.seed)
     suites, note = resolve_suites(args.suite, adapter, args.data_dir)
     notes = preflight(adapter, suites)
-    steps = [build_step("doing", threshold_m=args.execute_threshold)] if args.execute else []
-    from ..judge import spec_from_args
-
-    spec_from_args(args)  # a bad judge option fails now, before the model is paid for
+    steps = _steps(args)  # a bad judge option fails now, before the model is paid for
     for line in [note, *notes]:
         if line:
             print(line, file=sys.stderr)
@@ -106,20 +103,10 @@ def run(args: argparse.Namespace) -> int:
             if scorer.spec.name in chosen:  # a refreshed step only updates the run, as its first run printed it
                 print_step(scorer, done, "run")
                 step_code = EXIT_PARTIAL if done.incomplete else step_code
-    if getattr(args, "judge", None) and not result.interrupted:
-        from ..judge import describe, judge_from_args
+        if steps:
+            from ..runlog import read_header
 
-        judged = judge_from_args(args, out, cache=not args.no_cache, data_dir=args.data_dir)
-        if judged is not None:
-            print(describe(judged))
-            if judged.errors:
-                print(f"{judged.errors} trace(s) could not be judged; `vabench judge {out} --judge {args.judge} …` "
-                      "retries them", file=sys.stderr)
-                step_code = EXIT_PARTIAL
-    if not result.interrupted and (steps or getattr(args, "judge", None)):
-        from ..runlog import read_header
-
-        header = read_header(out)
+            header = read_header(out)
     from ..leaderboard import read_headers
 
     print(summary_table([(read_headers([out])[0].label, header)]))  # the run's name in leaderboards too
@@ -138,6 +125,18 @@ def run(args: argparse.Namespace) -> int:
     elif result.status != "complete":
         print(_failed(out, counts["errors"]), file=sys.stderr)
     return result.exit_code if result.exit_code != EXIT_OK else step_code
+
+
+def _steps(args: argparse.Namespace) -> list[Any]:
+    """The post-run steps asked for, built (so a bad setting fails before the run), in order:
+    ``--execute`` (the scorer ``doing``), then ``--judge`` (``gpt-score``)."""
+    steps: list[Any] = []
+    if args.execute:
+        steps.append(build_step("doing", threshold_m=args.execute_threshold))
+    judge = build_judge(args, cache=not args.no_cache)
+    if judge is not None:
+        steps.append(judge)
+    return steps
 
 
 def _failed(out: Path, errors: int) -> str:

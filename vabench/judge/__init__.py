@@ -2,30 +2,34 @@
 
 `judge_run(run_dir, JudgeSpec(model, args))` judges a finished run through the normal adapter
 path (so the response cache makes re-judging free), writes ``judge.jsonl`` and adds
-``gpt_score`` plus a ``judge`` block to ``run.json``. `add_judge_arguments` / `spec_from_args`
-give any command the ``--judge …`` options (``vabench judge``, ``vabench run --judge``).
+``gpt_score`` plus a ``judge`` block to ``run.json``. It is registered as the scorer
+``gpt-score`` (`GptScore`): ``registry.build("scorer", "gpt-score", model="gpt-4.1").run(path)``
+is what ``vabench judge`` and ``vabench run --judge`` call.
 """
 
 from typing import Any
 
-from ._args import add_judge_arguments, describe, judge_from_args, spec_from_args
+from ._describe import describe
 from ._prompt import PLACEHOLDER, RUBRIC, JudgePrompt, load_prompt
 
-_LAZY = ("JudgeResult", "JudgeSpec", "judge_messages", "judge_run")
+_LAZY = {"JudgeResult": "_judge", "JudgeSpec": "_judge", "judge_messages": "_judge", "judge_run": "_judge",
+         "GptScore": "_scorer", "GptScoreOptions": "_scorer"}
+#: Command-line helpers that moved to the command line's package (argument parsing lives there).
+_MOVED = {"add_judge_arguments": "add_judge_arguments", "spec_from_args": "build_judge",
+          "judge_from_args": "build_judge"}
 
 __all__ = [
     "PLACEHOLDER",
     "RUBRIC",
+    "GptScore",
+    "GptScoreOptions",
     "JudgePrompt",
     "JudgeResult",
     "JudgeSpec",
-    "add_judge_arguments",
     "describe",
-    "judge_from_args",
     "judge_messages",
     "judge_run",
     "load_prompt",
-    "spec_from_args",
 ]
 
 
@@ -33,7 +37,12 @@ def __getattr__(name: str) -> Any:
     """The judge proper (it pulls in the runner, the renderer and the HTTP client) is imported on
     first use, so building the command line stays fast."""
     if name in _LAZY:
-        from . import _judge
+        import importlib
 
-        return getattr(_judge, name)
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    if name in _MOVED:
+        raise AttributeError(
+            f"vabench.judge.{name} moved to the command line: vabench.cli.judge_options.{_MOVED[name]}; from "
+            "Python build the judge with registry.build('scorer', 'gpt-score', model=…) and call .run(run_dir), "
+            "or call judge_run(run_dir, JudgeSpec(…))")
     raise AttributeError(f"module 'vabench.judge' has no attribute {name!r}")

@@ -18,7 +18,7 @@ import numpy as np
 from vabench import metrics
 
 from ..render import judge_image
-from ..runlog import load_run, now_iso, update_header, write_judge_rows
+from ..runlog import Run, load_run, now_iso, update_header, write_judge_rows
 from ._prompt import RUBRIC, JudgePrompt
 
 __all__ = ["JudgeSpec", "JudgeResult", "judge_run", "judge_messages"]
@@ -62,6 +62,11 @@ class JudgeResult:
     @property
     def errors(self) -> int:
         return sum(c["errors"] for c in self.counts.values())
+
+    @property
+    def incomplete(self) -> bool:
+        """Some traces could not be judged (requests failed): judging again retries them."""
+        return self.errors > 0
 
 
 def _png_url(image: Any) -> str:
@@ -168,13 +173,13 @@ def _counts(rows: Sequence[Mapping[str, Any]], no_trace: int) -> dict[str, int]:
 
 
 def judge_run(
-    run_dir: str | Path,
+    run_dir: str | Path | Run,
     judge_spec: JudgeSpec,
     *,
     suites: Iterable[str] | None = None,
     data_dir: str | Path | None = None,
 ) -> JudgeResult:
-    """Judge every predicted trace of a run; add ``gpt_score`` to the trace suites' summary and a
+    """Judge every predicted trace of a run (a folder, or a `Run` read already); add ``gpt_score`` to the trace suites' summary and a
     ``judge`` block (model, prompt hash, counts) to ``run.json``; keep the replies in ``judge.jsonl``.
 
     The hook behind ``vabench judge`` and ``vabench run … --judge MODEL``. Unparseable replies
@@ -184,13 +189,13 @@ def judge_run(
     from ..runner import redact
     from ..scoring import metric_block
 
-    run = load_run(run_dir)
+    run = run_dir if isinstance(run_dir, Run) else load_run(run_dir)
     by_suite = {s: recs for s, recs in run.by_suite().items() if any(r.task == "trace" for r in recs)}
     wanted = list(suites) if suites is not None else list(by_suite)
     missing = [s for s in wanted if s not in by_suite]
     if missing or not wanted:
         have = ", ".join(by_suite) or "none"
-        raise ValueError(f"run {run_dir} has no trace samples of {', '.join(missing) or 'any suite'} to judge (trace suites: {have})")
+        raise ValueError(f"run {run.path} has no trace samples of {', '.join(missing) or 'any suite'} to judge (trace suites: {have})")
     samples = run.samples(data_dir, wanted)
     todo: dict[str, list[tuple[Any, Any, np.ndarray]]] = {}
     no_trace: dict[str, int] = {}

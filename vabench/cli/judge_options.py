@@ -1,0 +1,56 @@
+"""The ``--judge …`` command-line options, shared by ``vabench judge`` and ``vabench run --judge``:
+they are parsed here into the settings of the ``gpt-score`` scorer (`vabench.judge.GptScore`)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ..errors import SetupError, UsageError
+
+__all__ = ["add_judge_arguments", "judge_settings", "build_judge"]
+
+
+def add_judge_arguments(parser: argparse.ArgumentParser, *, required: bool = False) -> None:
+    """Add ``--judge MODEL``, ``--judge-arg k=v``, ``--judge-prompt FILE``, ``--judge-samples K``,
+    ``--judge-adapter NAME`` and ``--judge-concurrency N`` to ``parser``."""
+    g = parser.add_argument_group("GPT-score judge (trace suites)")
+    g.add_argument("--judge", required=required, metavar="MODEL",
+                   help="judge model on an OpenAI-compatible endpoint (the paper used gpt-4.1)")
+    g.add_argument("--judge-arg", action="append", default=[], metavar="K=V",
+                   help="judge adapter argument, e.g. base_url=http://host:8000/v1 api_key_env=MY_KEY (repeatable)")
+    g.add_argument("--judge-prompt", metavar="FILE", help="your own judge prompt; must contain {instruction}")
+    g.add_argument("--judge-samples", type=int, default=1, metavar="K",
+                   help="replies per trace, averaged; their spread is reported (default 1)")
+    g.add_argument("--judge-adapter", default="openai", metavar="NAME", help="adapter that reaches the judge (default openai)")
+    g.add_argument("--judge-concurrency", type=int, default=4, metavar="N", help="judge requests in flight (default 4)")
+
+
+def judge_settings(args: argparse.Namespace, *, cache: bool = True, suites: Any = None) -> dict[str, Any] | None:
+    """The ``gpt-score`` settings the options describe, or None without ``--judge``."""
+    if not getattr(args, "judge", None):
+        return None
+    from ..runner import parse_model_args
+
+    try:
+        judge_args = parse_model_args(args.judge_arg or [])
+    except SetupError as exc:
+        raise UsageError(str(exc).replace("--model-arg", "--judge-arg")) from exc
+    return {"model": args.judge, "args": judge_args, "adapter": args.judge_adapter, "prompt": args.judge_prompt,
+            "samples": args.judge_samples, "concurrency": args.judge_concurrency, "cache": cache,
+            "suites": tuple(suites) if suites else None}
+
+
+def build_judge(args: argparse.Namespace, *, cache: bool = True, suites: Any = None) -> Any:
+    """The ``gpt-score`` scorer the options describe (None without ``--judge``), built before
+    anything runs so that a bad option fails at once; bad options → `UsageError`."""
+    settings = judge_settings(args, cache=cache, suites=suites)
+    if settings is None:
+        return None
+    from .. import registry
+
+    try:
+        return registry.build("scorer", "gpt-score", **settings)
+    except ValueError as exc:
+        raise UsageError(str(exc).replace("--model-arg", "--judge-arg")) from exc
+
