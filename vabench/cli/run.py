@@ -42,6 +42,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="after the run, lift each aid to 3D and add the executor's doing score (see vabench execute)")
     parser.add_argument("--execute-threshold", type=float, default=0.05, metavar="M",
                         help="success threshold of --execute in metres (default 0.05)")
+    parser.add_argument("--then", action="append", default=[], metavar="SCORER",
+                        help="after the run, run this registered post-run step with its default settings, "
+                             "repeatable (see `vabench list scorers`; --execute is --then doing, --judge is gpt-score)")
     add_judge_arguments(parser)
 
 
@@ -72,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
                             cache=False if args.no_cache else None, seed=args.seed)
     suites, note = resolve_suites(args.suite, adapter, args.data_dir)
     notes = preflight(adapter, suites)
-    steps = _steps(args)  # a bad judge option fails now, before the model is paid for
+    steps = _steps(args)  # an unknown step or a bad judge option fails now, before the model is paid for
     for line in [note, *notes]:
         if line:
             print(line, file=sys.stderr)
@@ -129,13 +132,16 @@ def run(args: argparse.Namespace) -> int:
 
 def _steps(args: argparse.Namespace) -> list[Any]:
     """The post-run steps asked for, built (so a bad setting fails before the run), in order:
-    ``--execute`` (the scorer ``doing``), then ``--judge`` (``gpt-score``)."""
+    ``--execute``, ``--judge``, then each ``--then`` not already named."""
     steps: list[Any] = []
     if args.execute:
         steps.append(build_step("doing", threshold_m=args.execute_threshold))
     judge = build_judge(args, cache=not args.no_cache)
     if judge is not None:
         steps.append(judge)
+    for name in args.then:
+        if name not in {s.spec.name for s in steps}:
+            steps.append(build_step(name))
     return steps
 
 
