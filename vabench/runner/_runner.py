@@ -168,7 +168,7 @@ async def _drive(session: Session, pending: list[Sample], options: RunOptions) -
     async def syncer() -> None:
         while True:
             await asyncio.sleep(options.fsync_every_s)
-            session.log.sync()
+            session.sync()
 
     loop = asyncio.get_running_loop()
     workers = [asyncio.create_task(worker()) for _ in range(min(options.concurrency, len(batches)))]
@@ -188,6 +188,7 @@ async def _drive(session: Session, pending: list[Sample], options: RunOptions) -
         handler = False
     try:
         done = await asyncio.gather(*workers, return_exceptions=True)
+        await session.drain()  # every answer that came back is logged, Ctrl-C or not
     finally:
         sync_task.cancel()
         if handler:
@@ -305,8 +306,11 @@ def execute(
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        log.close()
-        bar.close()
+        try:
+            session.close()  # the answers queued for scoring when the loop stopped
+        finally:
+            log.close()
+            bar.close()
     duration_s = round((header.duration_s or 0.0) + time.perf_counter() - t0, 6)
 
     in_run = set(header.suite_names)

@@ -1,11 +1,20 @@
 """The runner's per-sample branch: one invocation's state while answers arrive, and how each
-answer (or failed request) becomes a run-log record."""
+answer (or failed request) becomes a run-log record.
+
+For an I/O-bound adapter (a model behind HTTP) the answers are read, scored and logged by one
+scorer thread, so the event loop only sends and receives: a slot that frees sends its next
+request at once instead of after the answer is scored, and no answer costs the loop a
+hand-off to a thread pool. Other adapters score inline, as their answers come from the loop's
+own CPU time anyway.
+"""
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
 import json
+import queue
+import threading
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -31,14 +40,27 @@ def to_ask(record: Record | None) -> bool:
 
 
 
+#: Queued to the scorer thread: fsync the log now / no more answers will come.
+_SYNC, _STOP = object(), object()
+
+
 class Session:
-    """One invocation's state while samples are answered."""
+    """One invocation's state while samples are answered.
+
+    `finish` hands an answer to the scorer thread (I/O-bound adapters) or scores it inline;
+    either way each answer becomes one logged record, in the order answers arrive. `close`
+    waits for every handed-over answer to be logged, then re-raises what stopped the scorer
+    (e.g. a full disk), so nothing answered is silently dropped.
+    """
 
     def __init__(self, adapter: Adapter, protocol: Protocol, log: SampleLog, records: dict, bar: Any) -> None:
         self.adapter, self.protocol, self.log, self.records, self.bar = adapter, protocol, log, records, bar
         self.box_sampling = getattr(adapter, "box_sampling", None)
         self.new = 0
         self.failures = 0
+        self.error: BaseException | None = None  # what stopped the scorer thread
+        self._queue: queue.SimpleQueue[Any] | None = queue.SimpleQueue() if adapter.io_bound else None
+        self._thread: threading.Thread | None = None  # started with the first answer
 
     def record(self, sample: Sample, pred: Prediction | BaseException, latency: float) -> Record:
         timing: dict[str, Any] = {"latency_s": round(latency, 6)}
@@ -78,11 +100,60 @@ class Session:
             self.records[new.key] = new
             self.new += 1
 
-    async def finish(self, sample: Sample, pred: Prediction | BaseException, latency: float) -> None:
-        if self.adapter.io_bound:  # score off the event loop so other requests go out meanwhile
-            rec = await asyncio.to_thread(self.record, sample, pred, latency)
+    def finish(self, sample: Sample, pred: Prediction | BaseException, latency: float) -> None:
+        """Turn one answer into a logged record: queued to the scorer thread when there is one."""
+        if self._queue is not None:
+            if self.error is not None:
+                raise self.error  # the log cannot take it: stop asking
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._score_queued, name="vabench-scorer", daemon=True)
+                self._thread.start()
+            self._queue.put((sample, pred, latency))
         else:
-            rec = self.record(sample, pred, latency)
+            self._keep(self.record(sample, pred, latency))
+
+    def sync(self) -> None:
+        """fsync the log, from the thread that writes it."""
+        if self._thread is not None:
+            self._queue.put(_SYNC)  # type: ignore[union-attr]
+        else:
+            self.log.sync()
+
+    async def drain(self) -> None:
+        """Wait, without blocking the event loop, until every queued answer is logged; raises
+        what stopped the scorer thread."""
+        if self._thread is not None and self._thread.is_alive():
+            self._queue.put(_STOP)  # type: ignore[union-attr]
+            await asyncio.to_thread(self._thread.join)
+        if self.error is not None:
+            raise self.error
+
+    def close(self) -> None:
+        """Log every queued answer and stop the scorer thread (a no-op once drained); raises
+        what stopped it."""
+        if self._thread is not None and self._thread.is_alive():
+            self._queue.put(_STOP)  # type: ignore[union-attr]
+            self._thread.join()
+        if self.error is not None:
+            raise self.error
+
+    def _score_queued(self) -> None:
+        assert self._queue is not None
+        while True:
+            item = self._queue.get()
+            if item is _STOP:
+                return
+            if self.error is not None:
+                continue  # the log is broken: what is left is asked again on resume
+            try:
+                if item is _SYNC:
+                    self.log.sync()
+                else:
+                    self._keep(self.record(*item))
+            except BaseException as exc:  # noqa: BLE001 - re-raised on the loop by finish/drain/close
+                self.error = exc
+
+    def _keep(self, rec: Record) -> None:
         self.log.append(rec)
         self.records[rec.key] = rec
         self.new += 1
@@ -108,4 +179,4 @@ class Session:
                 preds = [AdapterError(f"predict_batch returned {len(preds)} answers for {len(batch)} samples")] * len(batch)
         latency = time.perf_counter() - t0
         for sample, pred in zip(batch, preds, strict=True):
-            await self.finish(sample, pred, latency)
+            self.finish(sample, pred, latency)

@@ -1,11 +1,15 @@
 """The runner in-process: resume, errors and retries, bounded concurrency, batching, conflicts,
-redaction and the header it writes. Suites are built in memory; adapters are local stand-ins."""
+redaction, the header it writes, and the scorer thread of I/O-bound adapters. Suites are built in
+memory; adapters are local stand-ins."""
 
 from __future__ import annotations
 
 import asyncio
 import json
+import os
 import re
+import signal
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +19,7 @@ from vabench import Answer, ImageRef, Region, Sample
 from vabench.adapter import Adapter, AdapterError, OutputFormat, Prediction
 from vabench.protocols import EMBODIED_R1, FSD_PAPER
 from vabench.registry import Spec
+from vabench.runlog import SampleLog
 from vabench.runner import ResolvedSuite, RunOptions, SetupError, execute, read_run
 from vabench.suites import LoadedSuite
 
@@ -169,3 +174,76 @@ def test_nan_in_an_answer_does_not_break_the_log(tmp_path):
     res = run(tmp_path, NanStub())
     assert res.status == "complete" and res.header["summary"]["mem"]["accuracy"]["value"] == 0.0
     assert read_run(tmp_path / "run").records[0].parsed["points"] == [[None, 1.0]]
+
+
+# -- I/O-bound adapters: answers are scored and logged by the scorer thread -----------------
+
+
+class IOStub(Stub):
+    """A `Stub` that says it waits on the network, so its answers go to the scorer thread."""
+
+    io_bound = True
+
+
+def run_io(tmp_path: Path, adapter, n: int = 6, **opts):
+    return execute(tmp_path / "run", adapter, [suite(n)], FSD_PAPER, RunOptions(progress=False, **opts))
+
+
+def test_the_next_request_goes_out_before_the_last_answer_is_scored(tmp_path):
+    asked: dict[str, threading.Event] = {f"s{i:02d}": threading.Event() for i in range(4)}
+    loop_threads: set[int] = set()
+    scoring_threads: set[int] = set()
+
+    class Chained(IOStub):
+        async def predict(self, sample):
+            loop_threads.add(threading.get_ident())
+            asked[sample.id].set()
+            return await super().predict(sample)
+
+        def output_format(self, sample):
+            # reading answer k waits until sample k+1 was asked: with one slot, only a runner that
+            # sends the next request before scoring the last answer gets past this
+            scoring_threads.add(threading.get_ident())
+            following = f"s{int(sample.id[1:]) + 1:02d}"
+            if following in asked and not asked[following].wait(timeout=10):
+                raise TimeoutError(f"{following} was not asked while {sample.id} was being scored")
+            return OutputFormat.of("json", "pixel")
+
+    res = run_io(tmp_path, Chained(), n=4, concurrency=1)
+    assert res.status == "complete", [r.reason for r in read_run(tmp_path / "run").records]
+    assert res.header["counts"]["ok"] == 4
+    assert scoring_threads.isdisjoint(loop_threads)
+
+
+def test_answers_queued_for_scoring_when_ctrl_c_comes_are_logged(tmp_path):
+    answered: list[str] = []
+
+    class SlowToScore(IOStub):
+        async def predict(self, sample):
+            pred = await super().predict(sample)
+            answered.append(sample.id)  # returned to the runner: no await after this
+            if len(answered) == 8:
+                os.kill(os.getpid(), signal.SIGINT)  # the runner's handler cancels the workers
+            return pred
+
+        def output_format(self, sample):
+            threading.Event().wait(0.02)  # scoring lags behind the answers
+            return OutputFormat.of("json", "pixel")
+
+    res = run_io(tmp_path, SlowToScore(), n=40, concurrency=2)
+    logged = [r.id for r in read_run(tmp_path / "run").records]
+    assert res.interrupted and res.status == "partial"
+    assert len(answered) < 40  # stopped early
+    assert sorted(logged) == sorted(answered)  # every answer that came back is in the log
+    assert res.new_records == len(answered)
+
+
+def test_a_log_that_cannot_be_written_stops_the_run_with_its_error(tmp_path, monkeypatch):
+    def full(self, record):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(SampleLog, "append", full)
+    adapter = IOStub(delay=0.001)
+    with pytest.raises(OSError, match="No space left"):
+        run_io(tmp_path, adapter, n=30, concurrency=2)
+    assert len(adapter.calls) < 30  # the workers stopped asking once the log failed
