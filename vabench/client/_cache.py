@@ -156,23 +156,31 @@ class ResponseCache:
 
     def put(self, key: str, value: Mapping[str, Any]) -> bool:
         """Store ``value`` (needs a non-empty ``text``); returns whether it was written."""
-        text = value.get("text")
-        if not (isinstance(text, str) and text.strip()):
-            return False  # empty answers are never cached
-        data = orjson.dumps(dict(value), default=str, option=orjson.OPT_SORT_KEYS).decode()
+        return self.put_many([(key, value)]) == 1
+
+    def put_many(self, entries: Sequence[tuple[str, Mapping[str, Any]]]) -> int:
+        """Store ``(key, value)`` pairs in one transaction (one commit instead of one per entry);
+        entries without a non-empty ``text`` are skipped. Returns how many were written."""
+        rows = []
+        now = time.time()
+        for key, value in entries:
+            text = value.get("text")
+            if isinstance(text, str) and text.strip():  # empty answers are never cached
+                rows.append((key, orjson.dumps(dict(value), default=str, option=orjson.OPT_SORT_KEYS).decode(), now))
+        if not rows:
+            return 0
         with self._lock:
             conn = self._connect()
             if conn is None:
-                return False
+                return 0
             try:
-                conn.execute(
-                    "INSERT OR REPLACE INTO responses (key, value, created) VALUES (?, ?, ?)",
-                    (key, data, time.time()),
-                )
+                with conn:  # one transaction: BEGIN … COMMIT, or ROLLBACK on error
+                    conn.execute("BEGIN")
+                    conn.executemany("INSERT OR REPLACE INTO responses (key, value, created) VALUES (?, ?, ?)", rows)
             except sqlite3.Error as exc:
                 self._disable(f"cannot write it ({exc})")
-                return False
-        return True
+                return 0
+        return len(rows)
 
     def __len__(self) -> int:
         with self._lock:

@@ -14,7 +14,6 @@ import logging
 import random
 import time
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import orjson
@@ -28,10 +27,11 @@ from ._probe import ProbeResult, probe_endpoint
 from ._retry import is_quota_error, retry_after_seconds, retryable_status
 from ._transport import Transport, TransportFailure
 from ._usage import Usage, UsageMeter
+from ._worker import Worker, Writer
 
 __all__ = ["ChatClient"]
 
-#: Chat messages, or a function that builds them (called in a worker thread).
+#: Chat messages, or a function that builds them (called on the client's worker thread).
 Messages = Sequence[Mapping[str, Any]] | Callable[[], Sequence[Mapping[str, Any]]]
 
 log = logging.getLogger("vabench.client")
@@ -110,7 +110,10 @@ class ChatClient:
         self._probed: dict[str, list[ProbeResult]] = {}  # model -> one result per endpoint
         self._probing: dict[str, asyncio.Future[list[ProbeResult]]] = {}
         self._identity: dict[str, list[Any]] = {}
-        self._writer: ThreadPoolExecutor | None = None  # writes cache entries in the background
+        # builds requests and reads the cache off the event loop; writes cache entries behind it
+        self._worker = Worker("vabench-prepare")
+        self._writer: Writer | None = None
+        self._unwritten: dict[str, dict[str, Any]] = {}  # queued for the writer: lookups see them
         self._fingerprint: str | None = None  # the last system_fingerprint a live answer carried
 
     @property
@@ -197,12 +200,12 @@ class ChatClient:
     def _prepare(self, messages: Messages, model: str, generation: Mapping[str, Any],
                  cache: bool) -> tuple[Sequence[Mapping[str, Any]], str | None, dict[str, Any] | None]:
         """Messages (built if given as a function), cache key and cached entry, in one go: run
-        in a worker thread, since reading and encoding images, hashing and SQLite all block."""
+        on the worker thread, since reading and encoding images, hashing and SQLite all block."""
         built = messages() if callable(messages) else messages
         if not (cache and self.cache is not None):
             return built, None, None
         key = self.key_for(built, model, generation)
-        hit = self.cache.get(key)
+        hit = self._unwritten.get(key) or self.cache.get(key)
         fingerprint = hit.get("system_fingerprint") if hit is not None else None
         if fingerprint and self._fingerprint and fingerprint != self._fingerprint:
             hit = None  # the server now reports another build: the entry is not its answer
@@ -221,14 +224,13 @@ class ChatClient:
         """One chat completion: from the cache when allowed and present, else from a server.
 
         ``messages`` may be a function that builds them: it is then called off the event
-        loop, together with the cache lookup (one hand-off to a worker thread, not two).
+        loop, together with the cache lookup (one hand-off to the worker thread, not two).
         """
         if model not in self._probed:
             await self.probe(model)
         generation = {"temperature": temperature, "max_tokens": max_tokens, **gen}
         if callable(messages) or (cache and self.cache is not None):
-            messages, key, hit = await asyncio.get_running_loop().run_in_executor(
-                None, self._prepare, messages, model, generation, cache)
+            messages, key, hit = await self._worker.submit(self._prepare, messages, model, generation, cache)
         else:
             key, hit = None, None
         if hit is not None:
@@ -249,11 +251,22 @@ class ChatClient:
         return text, usage
 
     def _store(self, key: str, entry: dict[str, Any]) -> None:
-        """Write a cache entry without holding up the answer: one writer thread, in order, and
-        no wake-up of the event loop when it is done; `aclose` waits for what is queued."""
+        """Write a cache entry without holding up the answer: one writer thread, in order, the
+        entries queued meanwhile in one transaction, and no wake-up of the event loop when it
+        is done; `aclose` waits for what is queued."""
         if self._writer is None:
-            self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="vabench-cache")
-        self._writer.submit(self.cache.put, key, entry)  # type: ignore[union-attr]
+            self._writer = Writer(self._write, "vabench-cache")
+        self._unwritten[key] = entry
+        self._writer.put((key, entry))
+
+    def _write(self, entries: list[tuple[str, dict[str, Any]]]) -> None:
+        """On the writer thread: store ``entries``, then stop answering them from memory."""
+        try:
+            self.cache.put_many(entries)  # type: ignore[union-attr]
+        finally:
+            for key, entry in entries:
+                if self._unwritten.get(key) is entry:
+                    del self._unwritten[key]
 
     def _give_up(self, message: str, *, status: int | None = None) -> ClientError:
         self.usage.failures += 1
@@ -369,9 +382,10 @@ class ChatClient:
 
     async def aclose(self) -> None:
         """Close pooled connections and the cache (after the entries still being written)."""
+        await asyncio.to_thread(self._worker.close)
         if self._writer is not None:
             writer, self._writer = self._writer, None
-            await asyncio.to_thread(writer.shutdown, wait=True)
+            await asyncio.to_thread(writer.close)
         await self.release_transport()
         if self.cache is not None:
             self.cache.close()
