@@ -1,9 +1,13 @@
-"""Reading JSON lines fast without changing what they mean.
+"""Reading and writing JSON lines fast without changing what they mean.
 
 orjson parses several times faster than the standard library, but reads integers past the
 64-bit range as floats and refuses NaN tokens, both of which ``json`` reads exactly. A line is
 therefore handed to orjson only when it holds no run of 19 or more digits, and any line orjson
 refuses goes to ``json``, whose values and error messages stay the reference.
+
+Writing, orjson is about three times faster than ``json.dumps``; its output is compact (no
+space after ``,`` and ``:``) and holds the same values. `orjson_line` refuses whatever orjson
+would write otherwise than ``json`` or not at all, so its callers fall back to ``json`` there.
 """
 
 from __future__ import annotations
@@ -13,7 +17,7 @@ from typing import Any
 
 import orjson
 
-__all__ = ["NOT_READ", "loads_line", "orjson_read"]
+__all__ = ["NOT_READ", "loads_line", "orjson_line", "orjson_read"]
 
 _DIGITS_TO_ZERO = bytes.maketrans(b"123456789", b"000000000")
 _LONG_RUN = b"0" * 19
@@ -40,3 +44,18 @@ def loads_line(raw: bytes) -> Any:
     ``UnicodeDecodeError`` for bytes that are not UTF-8, RecursionError for deep nesting."""
     value = orjson_read(raw)
     return value if value is not NOT_READ else json.loads(raw.decode("utf-8"))
+
+
+#: Types orjson would write although ``json`` writes them otherwise (subclasses of built-in
+#: types, e.g. NumPy scalars) or refuses them (dataclasses, datetimes): left to ``json``.
+_WRITE_OPTIONS = orjson.OPT_PASSTHROUGH_SUBCLASS | orjson.OPT_PASSTHROUGH_DATACLASS | orjson.OPT_PASSTHROUGH_DATETIME
+
+
+def orjson_line(value: Any) -> bytes | None:
+    """``value`` as one compact line of UTF-8 JSON, NaN and infinities written as ``null``; None
+    when orjson cannot write it as ``json`` would (integers past 64 bits, keys that are not
+    strings, subclasses of built-in types, lone surrogates): the caller then uses ``json``."""
+    try:
+        return orjson.dumps(value, option=_WRITE_OPTIONS)
+    except orjson.JSONEncodeError:  # a TypeError
+        return None
