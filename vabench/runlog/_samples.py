@@ -15,7 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from .._json import loads_line
+from .._json import loads_line, orjson_line
 from ..errors import DamagedRun
 from ._record import Record
 
@@ -63,18 +63,28 @@ def read_records(path: Path) -> tuple[list[Record], bool]:
     return out, torn
 
 
+#: Bytes read at a time from the end of a log when looking for its last line.
+_TAIL_CHUNK = 1 << 16
+
+
 def repair_tail(path: Path) -> bool:
     """Cut a torn last line off ``samples.jsonl`` (or terminate a complete one) before appending;
     True when a torn line was cut."""
     path = Path(path)
     if not path.exists() or path.stat().st_size == 0:
         return False
-    data = path.read_bytes()
-    if data.endswith(b"\n"):
-        return False
-    keep = data.rfind(b"\n") + 1
+    with open(path, "rb") as fh:  # only the tail: a resume must not read a large log twice
+        size = fh.seek(-1, os.SEEK_END) + 1
+        if fh.read(1) == b"\n":
+            return False
+        start, tail = size, b""
+        while start > 0 and b"\n" not in tail:  # back to the last line's start
+            start = max(0, start - _TAIL_CHUNK)
+            fh.seek(start)
+            tail = fh.read(size - start)
+    keep = start + tail.rfind(b"\n") + 1
     try:
-        Record.from_json(json.loads(data[keep:].decode("utf-8")))
+        Record.from_json(json.loads(tail[keep - start:].decode("utf-8")))
     except (ValueError, TypeError, UnicodeDecodeError):
         with open(path, "rb+") as fh:
             fh.truncate(keep)
@@ -94,12 +104,23 @@ def _finite(value: Any) -> Any:
     return value
 
 
-def dumps_line(data: Any) -> str:
-    """One JSON line; NaN and infinities (e.g. in a parsed answer) become null, as JSON has none."""
+def _json_line(data: Any) -> str:
     try:
         return json.dumps(data, ensure_ascii=False, allow_nan=False)
     except ValueError:
         return json.dumps(_finite(data), ensure_ascii=False, allow_nan=False)
+
+
+def dumps_line(data: Any) -> str:
+    """One JSON line; NaN and infinities (e.g. in a parsed answer) become null, as JSON has none."""
+    raw = orjson_line(data)
+    return raw.decode("utf-8") if raw is not None else _json_line(data)
+
+
+def line_bytes(data: Any) -> bytes:
+    """`dumps_line` as UTF-8 bytes (compact, from orjson, wherever it writes what json would)."""
+    raw = orjson_line(data)
+    return raw if raw is not None else _json_line(data).encode("utf-8")
 
 
 def dedupe(records: list[Record]) -> list[Record]:
@@ -116,14 +137,14 @@ class SampleLog:
 
     def __init__(self, path: Path, *, fsync_every_s: float = 2.0) -> None:
         self.path = Path(path)
-        self._fh = open(self.path, "a", encoding="utf-8")
+        self._fh = open(self.path, "ab")
         self._every = fsync_every_s
         self._last_sync = time.monotonic()
         self._dirty = False
 
     def append(self, record: Record) -> None:
         """Write one record as one flushed line."""
-        self._fh.write(dumps_line(record.to_json()) + "\n")
+        self._fh.write(line_bytes(record.to_json()) + b"\n")
         self._fh.flush()
         self._dirty = True
         if time.monotonic() - self._last_sync >= self._every:
