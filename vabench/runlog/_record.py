@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import MISSING, dataclass, field, fields
 from typing import Any
 
 from ..answer import Answer
@@ -63,32 +63,55 @@ class Record:
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> Record:
-        known = {k: data[k] for k in _FIELDS if k in data}
-        missing = [k for k in ("suite", "id", "task", "status") if k not in known]
+        # run once per line when a log is read back: the checks go field by field, and the
+        # instance is filled in one step (what the frozen dataclass's __init__ would store)
+        values = dict(_DEFAULTS)
+        extra = {}
+        for k, v in data.items():
+            if k in _FIELD_SET:
+                values[k] = v
+            else:
+                extra[k] = v
+        missing = [k for k in _REQUIRED if k not in data]
         if missing:
             raise ValueError(f"record lacks {', '.join(missing)}")
         for key in ("suite", "task", "status"):
-            if not isinstance(known[key], str):
-                raise ValueError(f"{key} is {known[key]!r}, not a string")
+            if not isinstance(values[key], str):
+                raise ValueError(f"{key} is {values[key]!r}, not a string")
         for key in ("metrics", "parsed", "format"):
-            if known.get(key) is not None and not isinstance(known[key], dict):
-                raise ValueError(f"{key} is {known[key]!r}, not an object")
-        for name, value in (known.get("metrics") or {}).items():
-            if value is not None and (not isinstance(value, (int, float)) or isinstance(value, bool)):
-                raise ValueError(f"metric {name} is {value!r}, not a number")
-        if not isinstance(known.get("counted", True), bool):
-            raise ValueError(f"counted is {known['counted']!r}, not true or false")
+            value = values[key]
+            if value is not None and not isinstance(value, dict):
+                raise ValueError(f"{key} is {value!r}, not an object")
+        metrics = values["metrics"]
+        if metrics:
+            for name, value in metrics.items():
+                if value is not None and (not isinstance(value, (int, float)) or isinstance(value, bool)):
+                    raise ValueError(f"metric {name} is {value!r}, not a number")
+        if not isinstance(values["counted"], bool):
+            raise ValueError(f"counted is {values['counted']!r}, not true or false")
         for key in ("group", "subtask", "reason"):
-            if known.get(key) is not None and not isinstance(known[key], (str, int)):
-                raise ValueError(f"{key} is {known[key]!r}, not a string")
-        if isinstance(known["id"], (dict, list)):
-            raise ValueError(f"id is {known['id']!r}, not a string")
-        known["id"] = str(known["id"])
-        known["metrics"] = dict(known.get("metrics") or {})
-        extra = {k: v for k, v in data.items() if k not in _FIELDS}
-        return cls(**known, extra=extra)
+            value = values[key]
+            if value is not None and not isinstance(value, (str, int)):
+                raise ValueError(f"{key} is {value!r}, not a string")
+        ident = values["id"]
+        if isinstance(ident, (dict, list)):
+            raise ValueError(f"id is {ident!r}, not a string")
+        if type(ident) is not str:
+            values["id"] = str(ident)
+        values["metrics"] = dict(metrics or {})
+        values["extra"] = extra
+        rec = object.__new__(cls)
+        rec.__dict__.update(values)
+        return rec
 
     def replace(self, **changes: Any) -> Record:
         data = {k: getattr(self, k) for k in (*_FIELDS, "extra")}
         data.update(changes)
         return Record(**data)
+
+
+_FIELD_SET = frozenset(_FIELDS)
+_REQUIRED = ("suite", "id", "task", "status")
+#: What `Record.from_json` stores for a field a line leaves out (as the dataclass defaults say).
+_DEFAULTS: dict[str, Any] = {f.name: f.default for f in fields(Record) if f.name in _FIELD_SET and f.default is not MISSING}
+_DEFAULTS["metrics"] = None

@@ -1,5 +1,6 @@
 """``samples.jsonl`` line by line: compact lines that read back as written, the fallback to json
-for values orjson would write otherwise, and the torn-tail repair reading only the file's end."""
+for values orjson would write otherwise, the torn-tail repair reading only the file's end, and
+records of the wrong shape refused by name."""
 
 from __future__ import annotations
 
@@ -60,3 +61,26 @@ def test_a_log_of_one_torn_line_is_emptied(tmp_path):
     (tmp_path / "samples.jsonl").write_text('{"suite": "s", "id": "x0", "ta')
     assert repair_tail(tmp_path / "samples.jsonl") is True
     assert (tmp_path / "samples.jsonl").read_bytes() == b""
+
+
+@pytest.mark.parametrize(("line", "message"), [
+    ({"suite": "s", "task": "point"}, "record lacks id, status"),
+    ({"suite": 1, "id": "a", "task": "point", "status": "ok"}, "suite is 1, not a string"),
+    ({"suite": "s", "id": "a", "task": "point", "status": "ok", "parsed": [1]}, "parsed is [1], not an object"),
+    ({"suite": "s", "id": "a", "task": "point", "status": "ok", "metrics": {"m": True}}, "metric m is True, not a number"),
+    ({"suite": "s", "id": "a", "task": "point", "status": "ok", "metrics": {"m": "1"}}, "metric m is '1', not a number"),
+    ({"suite": "s", "id": "a", "task": "point", "status": "ok", "counted": 1}, "counted is 1, not true or false"),
+    ({"suite": "s", "id": "a", "task": "point", "status": "ok", "group": [2]}, "group is [2], not a string"),
+    ({"suite": "s", "id": {"a": 1}, "task": "point", "status": "ok"}, "id is {'a': 1}, not a string"),
+])
+def test_a_record_line_of_the_wrong_shape_is_refused_by_name(line, message):
+    with pytest.raises(ValueError) as err:
+        Record.from_json(line)
+    assert str(err.value) == message
+
+
+def test_a_record_read_back_equals_one_built_in_python():
+    read = Record.from_json({"suite": "s", "id": 3, "task": "point", "status": "ok", "metrics": {"accuracy": None}})
+    built = Record(suite="s", id="3", task="point", status="ok", metrics={"accuracy": None})
+    assert read == built and read.to_json() == built.to_json() and read.extra == {}
+    assert read.replace(status="error").status == "error"
