@@ -34,7 +34,9 @@ _NO_BRACKETS = re.compile(r"[^\[\]]*")
 
 def find(text: str) -> list[Aid]:
     """Every keyed or plain box and point list in ``text``, in order."""
-    keyed = {m.end(): m.group(1).lower() for m in _KEY.finditer(text)}
+    # Every key is followed by a colon: a text without one (a plain ``[[x, y], ...]`` list) is
+    # not searched for keys, which would cost more than reading its numbers.
+    keyed = {m.end(): m.group(1).lower() for m in _KEY.finditer(text)} if ":" in text else {}
     aids: list[Aid] = []
     for group in scan(text):
         key = keyed.get(group.start)

@@ -70,14 +70,18 @@ _NUMBER_TYPES = frozenset((int, float))  # by exact type: True and False are not
 
 def _leaves(value: Any, depth: int = 1) -> list[tuple[float, ...]] | None:
     """The innermost number lists of a parsed JSON list, flattened as `scan` flattens them;
-    None for anything `scan` would read differently or flag (mixed levels, non-numbers)."""
+    None for anything `scan` would read differently or flag (mixed levels, non-numbers, a
+    non-finite number)."""
     if depth > _MAX_DEPTH or type(value) is not list:
         return None
     if not value:
         return []
-    kinds = {type(v) for v in value}
+    kinds = set(map(type, value))
     if kinds <= _NUMBER_TYPES:
-        return [tuple(map(float, value))]
+        leaf = tuple(map(float, value))
+        # A finite sum means every number is finite (an inf or nan makes the sum one); a sum that
+        # overflows only sends the list to the scan, which reads it the same way.
+        return [leaf] if math.isfinite(sum(leaf)) else None
     if kinds != {list}:
         return None
     out: list[tuple[float, ...]] = []
@@ -100,7 +104,7 @@ def _whole_json_list(text: str, start: int, end: int) -> list[Group] | None:
     if value is NOT_READ:
         return None
     leaves = _leaves(value)
-    if leaves is None or not all(math.isfinite(x) for leaf in leaves for x in leaf):
+    if leaves is None:
         return None
     first = start + (len(sub) - len(sub.lstrip()))
     return [Group(first, first + len(body), tuple(leaves))]

@@ -44,3 +44,10 @@ def test_any_text_and_range(text, start, end):
     end = min(end, len(text))
     start = min(start, end)
     assert repr(scan(text, start, end)) == repr(_scan(text, start, end))
+
+
+def test_numbers_whose_sum_overflows_scan_the_same_both_ways():
+    # The fast path checks finiteness by a leaf's sum: finite numbers that overflow it go to the scan.
+    for text in ("[[1e308, 1e308]]", "[1.7e308, 1.7e308, -1.7e308]", "[[1, 2], [1e308, 1e308], [3, 4]]"):
+        assert repr(scan(text)) == repr(_scan(text, 0, len(text)))
+        assert scan(text)[0].problem == ""
