@@ -126,7 +126,7 @@ class Convention:
         if self.swaps_axes:
             arr = arr[:, ::-1]
         sx, sy, ox, oy = self._checked_affine(width, height)
-        return np.stack([arr[:, 0] * sx - ox, arr[:, 1] * sy - oy], axis=1)
+        return arr * (sx, sy) - (ox, oy)  # per column, the same arithmetic as x * sx - ox
 
     def encode(self, xy: Any, width: float, height: float) -> np.ndarray:
         """(N, 2) pixels ``(x, y)`` → raw pairs in this convention (``(y, x)`` for ``yx1000``)."""

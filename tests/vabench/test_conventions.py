@@ -101,3 +101,18 @@ def test_decode_inverts_encode(name, w, h, xy):
     xy = np.array(xy)
     assert conv.decode(conv.encode(xy, w, h), w, h) == pytest.approx(xy, abs=1e-6)
     assert conv.encode(conv.decode(xy, w, h), w, h) == pytest.approx(xy, rel=1e-9, abs=1e-6)
+
+
+@pytest.mark.parametrize("name", SPEC_NAMES)
+def test_decode_is_pixel_equals_raw_times_scale_minus_offset_exactly(name):
+    # Scores are compared byte for byte with committed reports: decoding does exactly one multiply and
+    # one subtract per coordinate, in this order, whatever the array layout.
+    conv = Convention.named(name)
+    raw = np.random.default_rng(1).uniform(-50, 1200, size=(9, 2))
+    sx, sy, ox, oy = conv.affine(641, 479)
+    pairs = raw[:, ::-1] if conv.swaps_axes else raw
+    want = np.stack([pairs[:, 0] * sx - ox, pairs[:, 1] * sy - oy], axis=1)
+    got = conv.decode(raw, 641, 479)
+    assert got.shape == (9, 2) and got.dtype == np.float64
+    assert got.tobytes() == want.tobytes()
+    assert conv.decode(np.empty((0, 2)), 641, 479).shape == (0, 2)
