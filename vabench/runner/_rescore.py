@@ -7,6 +7,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+from .._gc import gc_paused
 from ..errors import SetupError, SuiteLoadError
 from ..protocols import Protocol, get_protocol
 from ..runlog import (
@@ -56,11 +57,13 @@ def rescore(
         raise SetupError(f"{exc}; re-scoring needs the ground truth the run was scored on") from exc
     box_sampling = (run.header.adapter or {}).get("box_sampling")
     new: list[Record] = []
-    for rec in run.records:
-        sample = samples.get((rec.suite, rec.id))
-        if sample is None:
-            raise SetupError(f"sample {rec.suite}/{rec.id} of {run_dir} is not in the suite any more; re-run instead")
-        new.append(rescore_record(rec, sample, proto, box_sampling))
+    with gc_paused():  # every record is kept and none forms a cycle: full collections only rescan them
+        for rec in run.records:
+            sample = samples.get((rec.suite, rec.id))
+            if sample is None:
+                raise SetupError(f"sample {rec.suite}/{rec.id} of {run_dir} is not in the suite any more; "
+                                 "re-run instead")
+            new.append(rescore_record(rec, sample, proto, box_sampling))
     target.mkdir(parents=True, exist_ok=True)
     blocks = carry_derived(run.header, results(new, proto))  # the judge's and executor's results do not depend on it
     fields = {"breakdown": None, **blocks, "protocol": proto.to_json(), "rescored_at": now_iso()}

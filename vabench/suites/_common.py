@@ -3,7 +3,6 @@ lazy images and masks, content hashing and parquet reading."""
 
 from __future__ import annotations
 
-import gc
 import hashlib
 import importlib.resources
 import os
@@ -18,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from vabench._gc import gc_paused  # re-exported: the suite loaders pause it while building samples
 from vabench.sample import MAX_IMAGE_PIXELS, ImageError, ImageRef, Meta, Sample
 
 from ._errors import AnnotationError
@@ -166,20 +166,6 @@ def listing_scope() -> Iterator[None]:
         yield
     finally:
         _LISTINGS.reset(token)
-
-
-@contextmanager
-def gc_paused() -> Iterator[None]:
-    """Pause the cyclic garbage collector while a suite's samples are built: they form no cycles,
-    and its full collections rescan every object kept so far, which made loading a 100,000-record
-    suite super-linear."""
-    was = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was:
-            gc.enable()
 
 
 def _listing(folder: str, cache: dict[str, dict[str, tuple[bool, bool]] | None]) -> dict[str, tuple[bool, bool]] | None:

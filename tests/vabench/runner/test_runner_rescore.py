@@ -62,3 +62,23 @@ def test_changed_suite_is_refused(tmp_path):
     (tmp_path / "pt" / "annotations.jsonl").write_text(ann)
     with pytest.raises(SetupError, match="changed since the run"):
         rescore(run_dir, "fsd-paper")
+
+
+def test_records_are_rescored_with_the_cyclic_collector_paused_and_it_is_back_after(tmp_path, monkeypatch):
+    import gc
+
+    from vabench.runner import _rescore
+
+    run_dir = make_run(tmp_path)
+    seen: list[bool] = []
+    real = _rescore.rescore_record
+
+    def spy(*args, **kwargs):
+        seen.append(gc.isenabled())
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(_rescore, "rescore_record", spy)
+    assert gc.isenabled()
+    rescore(run_dir, "embodied-r1", tmp_path / "again")
+    assert seen and not any(seen)
+    assert gc.isenabled()
