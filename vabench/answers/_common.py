@@ -6,6 +6,7 @@ from __future__ import annotations
 import re
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -95,7 +96,9 @@ def points_aid(group: Group, start: int, end: int) -> Aid:
     """A point list from a group that is known to hold points (a tag or a JSON key says so)."""
     if group.problem:
         return Aid("points", start, end, problem=group.problem)
-    sizes = {len(leaf) for leaf in group.leaves}
+    sizes = set(map(len, group.leaves))
+    if sizes == {2}:  # the common [[x, y], ...]: the leaves are the pairs
+        return Aid("points", start, end, cast("tuple[tuple[float, float], ...]", group.leaves))
     flat = [v for leaf in group.leaves for v in leaf]
     if sizes <= {0, 2} or (len(group.leaves) == 1 and len(flat) % 2 == 0):
         return Aid("points", start, end, _pairs(flat))
@@ -117,7 +120,7 @@ def box_aid(group: Group, start: int, end: int) -> Aid:
 
 def bare_aid(group: Group) -> Aid | None:
     """Classify an untagged list: pairs are points, one 4-list is a box; None if not coordinates."""
-    sizes = {len(leaf) for leaf in group.leaves}
+    sizes = set(map(len, group.leaves))
     kind = "box" if sizes == {4} else "points"
     if group.problem:
         return Aid(kind, group.start, group.end, problem=group.problem)

@@ -51,3 +51,13 @@ def test_numbers_whose_sum_overflows_scan_the_same_both_ways():
     for text in ("[[1e308, 1e308]]", "[1.7e308, 1.7e308, -1.7e308]", "[[1, 2], [1e308, 1e308], [3, 4]]"):
         assert repr(scan(text)) == repr(_scan(text, 0, len(text)))
         assert scan(text)[0].problem == ""
+
+
+def test_a_list_of_pairs_becomes_its_pairs_and_other_shapes_still_flatten_or_fail():
+    from vabench.answers._common import bare_aid, points_aid
+
+    pairs = scan("[[1, 2], [3.5, 4]]")[0]
+    assert points_aid(pairs, 0, 1).pairs == ((1.0, 2.0), (3.5, 4.0))
+    assert bare_aid(pairs).pairs == ((1.0, 2.0), (3.5, 4.0))
+    assert points_aid(scan("[1, 2, 3, 4]")[0], 0, 1).pairs == ((1.0, 2.0), (3.0, 4.0))
+    assert points_aid(scan("[[1, 2], [3, 4, 5]]")[0], 0, 1).problem == "expected [x, y] pairs, got lists of 2, 3 numbers"
