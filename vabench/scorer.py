@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Generic, Protocol, TypeVar, run
 from .errors import SetupError
 
 if TYPE_CHECKING:
-    from .runlog import Run
+    from .runlog import Run, RunHeader
 
 __all__ = ["Scorer", "ScorerResult", "refreshed_on_resume"]
 
@@ -104,9 +104,10 @@ class Scorer(ABC, Generic[OptionsT, ResultT]):
         return []
 
     @classmethod
-    def recorded(cls, run: Run) -> OptionsT | None:
-        """The options this step last ran with on ``run``, when it should run again with them for
-        answers a resume adds (see `refreshed_on_resume`); None: it does not (the default)."""
+    def recorded(cls, header: RunHeader) -> OptionsT | None:
+        """The options this step last ran with on the run whose ``header`` this is, when it should
+        run again with them for answers a resume adds (see `refreshed_on_resume`); None: it does
+        not (the default). Reads the header only: a resume must not read the records again."""
         return None
 
     def __repr__(self) -> str:
@@ -118,17 +119,18 @@ def _value(block: Any) -> str:
     return "—" if value is None else (f"{value:.4g}" if isinstance(value, float) else str(value))
 
 
-def refreshed_on_resume(run: Run) -> list[Scorer[Any, Any]]:
-    """The steps to run again after a resume added answers to ``run``: the registered scorers
-    marked ``refresh=True`` whose `Scorer.recorded` finds their options in the run, built with
-    those options (the executor's doing score does; a judge, which costs requests, does not)."""
+def refreshed_on_resume(header: RunHeader) -> list[Scorer[Any, Any]]:
+    """The steps to run again after a resume added answers to the run whose ``header`` this is:
+    the registered scorers marked ``refresh=True`` whose `Scorer.recorded` finds their options in
+    the header, built with those options (the executor's doing score does; a judge, which costs
+    requests, does not)."""
     from . import registry
 
     out: list[Scorer[Any, Any]] = []
     for name, found in registry.entries("scorer").items():
         if not found.info.get("refresh"):
             continue
-        options = found.load().recorded(run)
+        options = found.load().recorded(header)
         if options is not None:
             out.append(registry.build("scorer", name, **{f.name: getattr(options, f.name)
                                                           for f in dataclasses.fields(options)}))

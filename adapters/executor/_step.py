@@ -19,7 +19,7 @@ from ._camera import ExecutorError
 from ._doing import EXECUTION_INFO, DoingOptions, Scene, doing_score, has_scene, summarize
 
 if TYPE_CHECKING:
-    from vabench.runlog import Run
+    from vabench.runlog import Run, RunHeader
 
 __all__ = ["DoingScorer", "ExecutionResult", "execute_run"]
 
@@ -100,9 +100,9 @@ class DoingScorer(Scorer[DoingOptions, ExecutionResult]):
         return result
 
     @classmethod
-    def recorded(cls, run: Run) -> DoingOptions | None:
-        """The settings of the run's ``execution`` block, when the doing score was added before."""
-        block = run.header.get("execution")
+    def recorded(cls, header: RunHeader) -> DoingOptions | None:
+        """The settings of the header's ``execution`` block, when the doing score was added before."""
+        block = header.get("execution")
         if not isinstance(block, dict) or block.get("kind") == "sim":
             return None
         defaults = DoingOptions()

@@ -97,10 +97,9 @@ def run(args: argparse.Namespace) -> int:
     if not result.interrupted:
         chosen = {scorer.spec.name for scorer in steps}
         if result.new_records > 0:  # new answers: steps the run recorded (the doing score) run again
-            from ..runlog import load_run
             from ..scorer import refreshed_on_resume
 
-            steps = [*steps, *(s for s in refreshed_on_resume(load_run(out)) if s.spec.name not in chosen)]
+            steps = [*steps, *(s for s in refreshed_on_resume(header) if s.spec.name not in chosen)]
         for scorer in steps:
             done = run_step(scorer, out, data_dir=args.data_dir)
             if scorer.spec.name in chosen:  # a refreshed step only updates the run, as its first run printed it

@@ -71,9 +71,9 @@ def test_a_setting_out_of_range_is_refused_when_built_and_before_a_run(tmp_path,
 
 
 def test_a_resume_runs_again_the_steps_the_run_recorded(run_dir):
-    assert refreshed_on_resume(load_run(run_dir)) == []  # never executed: nothing to refresh
+    assert refreshed_on_resume(load_run(run_dir).header) == []  # never executed: nothing to refresh
     registry.build("scorer", "doing", threshold_m=0.07, min_range=0.1).run(run_dir)
-    (again,) = refreshed_on_resume(load_run(run_dir))
+    (again,) = refreshed_on_resume(load_run(run_dir).header)
     assert again.spec.name == "doing" and again.options == DoingOptions(threshold_m=0.07, min_range=0.1)
 
 
@@ -97,3 +97,24 @@ def test_the_names_that_moved_out_of_the_command_line_still_import_from_there(ru
     as_before = cli_execute.execute_run(run_dir, threshold_m=0.03)  # the dict it returned before
     assert as_before == DoingScorer(threshold_m=0.03).run(run_dir).to_dict()
     assert set(as_before) == {"summary", "rows", "skipped", "without_scene"} and len(as_before["rows"]) == 3
+
+
+def test_a_run_decides_what_to_refresh_from_its_header_without_reading_its_records(tmp_path, monkeypatch):
+    """After new answers, `vabench run` asks the registered scorers whether to run again from
+    the header alone: reading every record back (a second copy of a 100,000-sample run in
+    memory) only to find no execution block cost 150 MB at that size."""
+    import vabench.runlog
+    import vabench.runlog._run
+
+    reads = []
+    real = vabench.runlog._run.load_run
+
+    def counting(path):
+        reads.append(path)
+        return real(path)
+
+    monkeypatch.setattr(vabench.runlog, "load_run", counting)
+    monkeypatch.setattr(vabench.runlog._run, "load_run", counting)
+    assert _run(tmp_path, limit=2) == 0  # a fresh run: nothing recorded to refresh
+    assert _run(tmp_path, limit=3) == 0  # a resume adding one answer
+    assert reads == []
