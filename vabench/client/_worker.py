@@ -27,15 +27,38 @@ log = logging.getLogger("vabench.client")
 BATCH = 16
 
 
-class Worker:
-    """Runs ``fn(*args)`` calls on one daemon thread in arrival order; `submit` returns an
-    asyncio future of the result (or of the exception the call raised)."""
+class _QueueThread:
+    """One daemon thread serving a queue: started on first use (and again after `close`);
+    `close` queues the stop marker ``None``, lets the thread finish what is queued, and joins it.
+    Subclasses define ``_serve``."""
 
     def __init__(self, name: str) -> None:
         self.name = name
         self._queue: queue.SimpleQueue[Any] = queue.SimpleQueue()
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
+
+    def _start(self) -> None:
+        with self._lock:
+            if self._thread is None or not self._thread.is_alive():
+                self._thread = threading.Thread(target=self._serve, name=self.name, daemon=True)
+                self._thread.start()
+
+    def _serve(self) -> None:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Finish what is queued and stop the thread (it starts again on the next use)."""
+        with self._lock:
+            thread, self._thread = self._thread, None
+        if thread is not None and thread.is_alive():
+            self._queue.put(None)
+            thread.join()
+
+
+class Worker(_QueueThread):
+    """Runs ``fn(*args)`` calls on one daemon thread in arrival order; `submit` returns an
+    asyncio future of the result (or of the exception the call raised)."""
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> asyncio.Future[Any]:
         """Queue one call from inside a running event loop; await the returned future."""
@@ -44,12 +67,6 @@ class Worker:
         self._start()
         self._queue.put((loop, future, fn, args))
         return future
-
-    def _start(self) -> None:
-        with self._lock:
-            if self._thread is None or not self._thread.is_alive():
-                self._thread = threading.Thread(target=self._serve, name=self.name, daemon=True)
-                self._thread.start()
 
     def _serve(self) -> None:
         while True:
@@ -71,14 +88,6 @@ class Worker:
             _deliver(done)
             if item is None:
                 return
-
-    def close(self) -> None:
-        """Finish the queued calls and stop the thread (it starts again on the next `submit`)."""
-        with self._lock:
-            thread, self._thread = self._thread, None
-        if thread is not None and thread.is_alive():
-            self._queue.put(None)
-            thread.join()
 
 
 def _deliver(done: Sequence[tuple[Any, asyncio.Future[Any], Any, BaseException | None]]) -> None:
@@ -103,22 +112,16 @@ def _settle(batch: Sequence[tuple[asyncio.Future[Any], Any, BaseException | None
             future.set_result(result)
 
 
-class Writer:
+class Writer(_QueueThread):
     """Hands items to ``write_many(items)`` on one daemon thread, in order, without waking the
     event loop: everything queued while the last batch was written goes in the next one."""
 
     def __init__(self, write_many: Callable[[list[Any]], object], name: str) -> None:
+        super().__init__(name)
         self._write_many = write_many
-        self.name = name
-        self._queue: queue.SimpleQueue[Any] = queue.SimpleQueue()
-        self._thread: threading.Thread | None = None
-        self._lock = threading.Lock()
 
     def put(self, item: Any) -> None:
-        with self._lock:
-            if self._thread is None or not self._thread.is_alive():
-                self._thread = threading.Thread(target=self._serve, name=self.name, daemon=True)
-                self._thread.start()
+        self._start()
         self._queue.put(item)
 
     def _serve(self) -> None:
@@ -138,11 +141,3 @@ class Writer:
                     log.warning("%s: %d entries not written (%s: %s)", self.name, len(items), type(exc).__name__, exc)
             if stop:
                 return
-
-    def close(self) -> None:
-        """Write what is queued and stop the thread (it starts again on the next `put`)."""
-        with self._lock:
-            thread, self._thread = self._thread, None
-        if thread is not None and thread.is_alive():
-            self._queue.put(None)
-            thread.join()
