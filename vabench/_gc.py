@@ -6,7 +6,7 @@ import gc
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-__all__ = ["gc_paused"]
+__all__ = ["gc_frozen", "gc_paused"]
 
 
 @contextmanager
@@ -23,3 +23,20 @@ def gc_paused() -> Iterator[None]:
     finally:
         if was:
             gc.enable()
+
+
+@contextmanager
+def gc_frozen() -> Iterator[None]:
+    """Leave every object that exists now out of the cyclic collector's scans until the block
+    ends (`gc.freeze`): a run's loaded suites and the rest of the heap are long-lived, and the
+    collections that a run's answers trigger would otherwise rescan them all. New objects are
+    collected as usual. Does nothing when the collector is off or something else froze objects
+    (their freeze is theirs to undo)."""
+    if not gc.isenabled() or gc.get_freeze_count():
+        yield
+        return
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()

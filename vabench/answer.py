@@ -20,6 +20,22 @@ def _points(value: Any) -> np.ndarray | None:
     return arr.reshape(-1, 2)
 
 
+#: Below this magnitude ``round(x, 3)`` cannot overflow (it scales by 1e3 on the way).
+_ROUNDS_SAFELY = 1e300
+
+
+def _rounded(arr: np.ndarray) -> list[Any]:
+    """``arr`` rounded to 3 decimals as nested lists; values too large to round (and NaN,
+    infinities) are kept as they are."""
+    flat = arr.ravel().tolist()
+    # max() is NaN or at least every other value (min() likewise), so a NaN takes the slow path
+    if not flat or (max(flat) < _ROUNDS_SAFELY and min(flat) > -_ROUNDS_SAFELY):  # the common case
+        return arr.round(3).tolist()
+    with np.errstate(over="ignore", invalid="ignore"):  # rounding 1e306 overflows
+        rounded = arr.round(3)
+    return np.where(np.isfinite(rounded), rounded, arr).tolist()
+
+
 @dataclass(frozen=True, eq=False)
 class Answer:
     """Visual aids or a choice, in pixels of the original image, with a parse status.
@@ -60,10 +76,7 @@ class Answer:
         for key in ("points", "box", "trace"):
             val = getattr(self, key)
             if val is not None:
-                arr = np.asarray(val, dtype=np.float64)
-                with np.errstate(over="ignore", invalid="ignore"):  # rounding 1e306 overflows
-                    rounded = np.round(arr, 3)
-                out[key] = np.where(np.isfinite(rounded), rounded, arr).tolist()  # huge values kept as they are
+                out[key] = _rounded(val)
         if self.choice is not None:
             out["choice"] = self.choice
         return out

@@ -126,6 +126,8 @@ class Convention:
         if self.swaps_axes:
             arr = arr[:, ::-1]
         sx, sy, ox, oy = self._checked_affine(width, height)
+        if sx == 1.0 and sy == 1.0 and ox == 0.0 and oy == 0.0:  # pixels already: x * 1 - 0 is x, bit for bit
+            return arr.copy() if isinstance(xy, np.ndarray) else arr
         return arr * (sx, sy) - (ox, oy)  # per column, the same arithmetic as x * sx - ox
 
     def encode(self, xy: Any, width: float, height: float) -> np.ndarray:

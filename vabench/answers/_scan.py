@@ -84,6 +84,9 @@ def _leaves(value: Any, depth: int = 1) -> list[tuple[float, ...]] | None:
         return [leaf] if math.isfinite(sum(leaf)) else None
     if kinds != {list}:
         return None
+    pairs = _number_lists(value)
+    if pairs is not None:
+        return pairs
     out: list[tuple[float, ...]] = []
     for v in value:
         inner = _leaves(v, depth + 1)
@@ -91,6 +94,19 @@ def _leaves(value: Any, depth: int = 1) -> list[tuple[float, ...]] | None:
             return None
         out.extend(inner)
     return out
+
+
+def _number_lists(value: list[Any]) -> list[tuple[float, ...]] | None:
+    """`_leaves` of the commonest answer, a list of non-empty number lists (``[[x, y], ...]``),
+    in one pass; None for any other shape, which `_leaves` then walks level by level."""
+    for v in value:
+        if type(v) is not list or not v:
+            return None
+        for x in v:
+            if type(x) is not float and type(x) is not int:
+                return None
+    leaves = [tuple(map(float, v)) for v in value]
+    return leaves if math.isfinite(sum(map(sum, leaves))) else None
 
 
 def _whole_json_list(text: str, start: int, end: int) -> list[Group] | None:

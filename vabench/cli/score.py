@@ -32,8 +32,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"vabench score: error: cannot write {exc.filename or args.out or args.run_dir}: "
               f"{exc.strerror or exc}; free space or fix permissions and run it again", file=sys.stderr)
         return EXIT_FAILED
-    from ..leaderboard import read_headers
+    from pathlib import Path
 
-    print(summary_table([(read_headers([args.out or args.run_dir])[0].label, header)]))
+    from ..runlog import RunHeader, label_runs
+
+    folder = Path(args.out or args.run_dir)
+    print(summary_table([(label_runs([(folder, RunHeader.from_json(header))])[0].label, header)]))
     print(f"\nscored under {args.protocol}; run folder {args.out or args.run_dir}")
     return EXIT_OK

@@ -104,6 +104,29 @@ class Record:
         rec.__dict__.update(values)
         return rec
 
+    @classmethod
+    def build(cls, values: Mapping[str, Any]) -> Record:
+        """``Record(**values)`` without the frozen dataclass's field-by-field set-up: for the
+        runner, which builds one per answer (the fields are trusted, as the constructor's are)."""
+        keys = values.keys()
+        if not (_REQUIRED_SET <= keys <= _BUILD_FIELDS):
+            raise TypeError(f"a record needs {', '.join(_REQUIRED)} and takes only its fields; got {', '.join(keys)}")
+        rec = object.__new__(cls)
+        fill = rec.__dict__
+        fill.update(_DEFAULTS)
+        fill["metrics"], fill["extra"] = {}, {}
+        fill.update(values)
+        return rec
+
+    def summary_only(self) -> Record:
+        """This record without the model's answer (``raw``, ``format``, ``parsed``, ``usage``):
+        what a run's summary and resume decisions read, kept in memory while the full record
+        lives in the log."""
+        rec = object.__new__(Record)
+        rec.__dict__.update(self.__dict__)
+        rec.__dict__.update(_ANSWER_LESS)
+        return rec
+
     def replace(self, **changes: Any) -> Record:
         data = {k: getattr(self, k) for k in (*_FIELDS, "extra")}
         data.update(changes)
@@ -112,6 +135,9 @@ class Record:
 
 _FIELD_SET = frozenset(_FIELDS)
 _REQUIRED = ("suite", "id", "task", "status")
+_REQUIRED_SET = frozenset(_REQUIRED)
+_BUILD_FIELDS = _FIELD_SET | {"extra"}
 #: What `Record.from_json` stores for a field a line leaves out (as the dataclass defaults say).
 _DEFAULTS: dict[str, Any] = {f.name: f.default for f in fields(Record) if f.name in _FIELD_SET and f.default is not MISSING}
 _DEFAULTS["metrics"] = None
+_ANSWER_LESS = {"raw": None, "format": None, "parsed": None, "usage": None}

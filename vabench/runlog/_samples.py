@@ -15,6 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from .._gc import gc_paused
 from .._json import loads_line, orjson_line
 from ..errors import DamagedRun
 from ._record import Record
@@ -44,22 +45,22 @@ def read_records(path: Path) -> tuple[list[Record], bool]:
         return [], False
     out: list[Record] = []
     torn = False
-    for lineno, text, unterminated in _lines(path):
-        if not text.strip():
-            continue
-        try:
-            data = loads_line(text)
-            if not isinstance(data, dict):
-                raise ValueError(f"a JSON {type(data).__name__}, not an object")
-            out.append(Record.from_json(data))
-        except (ValueError, TypeError, RecursionError) as exc:
-            if unterminated:
-                torn = True  # a kill mid-write: the sample will be run again
+    with gc_paused():  # thousands of records, all kept, none in a cycle
+        for lineno, text, unterminated in _lines(path):
+            if not text.strip():
                 continue
-            detail = "nested too deeply" if isinstance(exc, RecursionError) else str(exc)
-            raise DamagedRun(
-                f"{path}:{lineno}: not a valid run-log record ({detail}); delete that line and resume to re-run the sample"
-            ) from None
+            try:
+                data = loads_line(text)
+                if not isinstance(data, dict):
+                    raise ValueError(f"a JSON {type(data).__name__}, not an object")
+                out.append(Record.from_json(data))
+            except (ValueError, TypeError, RecursionError) as exc:
+                if unterminated:
+                    torn = True  # a kill mid-write: the sample will be run again
+                    continue
+                detail = "nested too deeply" if isinstance(exc, RecursionError) else str(exc)
+                raise DamagedRun(f"{path}:{lineno}: not a valid run-log record ({detail}); delete that line and "
+                                 "resume to re-run the sample") from None
     return out, torn
 
 

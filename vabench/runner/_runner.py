@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import registry
+from .._gc import gc_frozen
 from .._version import __version__
 from ..adapter import Adapter, default_args
 from ..protocols import Protocol
@@ -302,7 +303,8 @@ def execute(
     t0 = time.perf_counter()
     interrupted = False
     try:
-        interrupted = asyncio.run(_run_and_close(session, pending, options))
+        with gc_frozen():  # the suites and the rest of the heap outlive the run: not rescanned
+            interrupted = asyncio.run(_run_and_close(session, pending, options))
     except KeyboardInterrupt:
         interrupted = True
     finally:

@@ -60,7 +60,9 @@ def score_record(
     reading or scoring it (a corrupt mask, a bad GT, a parser bug) is a `scoring_failure`,
     never the end of the run and never a reason to ask the model again — except the exception
     types in ``reraise``, which concern the whole run rather than this sample."""
-    extra = {k: v for k, v in (fields.pop("extra", None) or {}).items() if k != "stage"}
+    extra = fields.pop("extra", None) or {}
+    if "stage" in extra:
+        extra = {k: v for k, v in extra.items() if k != "stage"}
     try:
         result = score_sample(sample, prediction, protocol, output_format=output_format, raw=raw,
                               box_sampling=box_sampling)
@@ -73,10 +75,14 @@ def score_record(
                                format=dict(fmt) if fmt else None,
                                parsed=answer.to_json() if answer is not None else None, extra=extra, **fields)
     assert result.answer is not None  # score_sample always returns what it scored
+    sub = sample.meta.get("subtask")
+    values = {"suite": sample.suite, "id": sample.id, "task": sample.task, "status": result.status,
+              "reason": result.reason, "raw": result.raw, "format": result.format, "parsed": result.answer.to_json(),
+              "metrics": result.metrics, "counted": result.counted, "group": sample.group,
+              "subtask": None if sub is None else str(sub), **fields}
     if extra:
-        fields["extra"] = extra
-    return Record(**_base(sample), status=result.status, reason=result.reason, raw=result.raw, format=result.format,
-                  parsed=result.answer.to_json(), metrics=result.metrics, counted=result.counted, **fields)
+        values["extra"] = dict(extra)
+    return Record.build(values)
 
 
 def _stored(prediction: str | Answer | Prediction, raw: str | None) -> tuple[str | None, Answer | None]:

@@ -155,7 +155,7 @@ class Session:
 
     def _keep(self, rec: Record) -> None:
         self.log.append(rec)
-        self.records[rec.key] = rec
+        self.records[rec.key] = rec.summary_only()
         self.new += 1
         if rec.status != "ok":
             self.failures += 1
