@@ -6,8 +6,10 @@ ground-truth trace of each record, then measures, each in a fresh child process,
 peak resident set size (``resource.getrusage(RUSAGE_CHILDREN).ru_maxrss``):
 
 - reference: ``python -c "import vabench.cli"`` (the interpreter and the CLI's imports);
-- ``vabench.suites.load_folder`` of the suite, samples kept (the suite load alone);
-- ``vabench run --model replay`` on the suite (load, answer, score, write the run log).
+- ``vabench.suites.load_folder`` of the suite, samples kept (the suite load alone: a full
+  load that also writes the suite's cache entry, the costlier case);
+- ``vabench run --model replay`` on the suite (load from the cache, answer, score, write the
+  run log).
 
 Targets (issue 15): the whole run below 1 GB, the suite load alone below 500 MB. Exits 1 when
 either is missed.
@@ -19,13 +21,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from suite_loading import build  # noqa: E402
+from suite_loading import build, settled  # noqa: E402
 
 MB = 1e6
 RUN_TARGET = 1000 * MB
@@ -64,7 +67,9 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=100_000)
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
+        os.environ["VABENCH_CACHE_DIR"] = str(Path(tmp) / "cache")  # the suite cache's entries go with the folder
         suite = build(Path(tmp) / "suite", args.n)
+        settled(suite)  # on disk a while: the load below also writes its suite-cache entry, the run reads it
         replay = answers(suite, Path(tmp) / "answers.jsonl")
         base = peak_rss([sys.executable, "-c", "import vabench.cli"])
         load = peak_rss([sys.executable, "-c",

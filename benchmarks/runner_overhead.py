@@ -10,6 +10,7 @@ overhead of the runner's model-and-scoring phase over the loop (target, issue 15
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -77,6 +78,7 @@ def runner(folder: Path, out: Path, concurrency: int) -> tuple[float, float]:
 def main() -> None:
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 3000
     with tempfile.TemporaryDirectory() as tmp:
+        os.environ["VABENCH_CACHE_DIR"] = str(Path(tmp) / "cache")  # the suite cache's entries go with the folder
         folder = write_suite(Path(tmp) / "suite", n)
         start = time.perf_counter()
         subprocess.run([sys.executable, "-c", "import vabench.cli.run, vabench.runner, vabench.adapters.baselines"],

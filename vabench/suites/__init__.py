@@ -25,10 +25,9 @@ from ._catalog import (
     validate_layout,
 )
 from ._common import LoadedSuite, SuiteInfo, cache_dir, data_dir
-from ._common import data_hash as _data_hash
 from ._errors import AnnotationError, SuiteNotFound
 from ._hub import hub_cache_dir, hub_cache_places
-from ._native import is_suite_folder, load_folder
+from ._native import is_suite_folder, load_folder, with_data_hash
 from ._validate import Problem, Report, validate_folder
 
 __all__ = [
@@ -112,24 +111,13 @@ def load_suite(name_or_path: str | Path, data_dir: str | Path | None = None, **o
     """
     text = str(name_or_path)
     if not isinstance(name_or_path, Path) and text in registry.names("suite"):
-        return _with_data_hash(registry.get("suite", text)(data_dir=data_dir, **options))
+        return with_data_hash(registry.get("suite", text)(data_dir=data_dir, **options))
     folder = _as_folder(name_or_path)
     if folder is None:
         registry.entry("suite", text)  # raises UnknownName with the known names
     if options:
         raise TypeError(f"options {sorted(options)} apply to registered suites only, not to folder {folder}")
-    return _with_data_hash(load_folder(folder))  # type: ignore[arg-type]
-
-
-def _with_data_hash(loaded: Any) -> Any:
-    if not isinstance(loaded, LoadedSuite) or loaded.data_hash:
-        return loaded
-    try:
-        digest = _data_hash(loaded.samples)
-    except OSError as exc:
-        raise SuiteNotFound(f"suite {loaded.name!r}: cannot read a mask or depth file: {exc}",
-                            folder=str(loaded.root)) from exc
-    return dataclasses.replace(loaded, data_hash=digest)
+    return with_data_hash(load_folder(folder))  # type: ignore[arg-type]
 
 
 def identity_change(entry: Mapping[str, Any], loaded: LoadedSuite) -> str | None:

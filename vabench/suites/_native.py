@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
 from vabench.region import Region
 from vabench.sample import TASKS, Meta, Sample
 
+from . import _cache
 from ._common import (
     Ctx,
     LoadedSuite,
     MaskLoader,
+    data_hash,
     gc_paused,
     hash_files,
     image_ref,
@@ -33,7 +36,7 @@ from ._schema import schema_errors
 from ._validate import record_problems
 
 __all__ = ["SUITE_FILE", "RECORDS_FILE", "is_suite_folder", "loads", "read_header", "read_records", "to_sample",
-           "load_folder"]
+           "load_folder", "with_data_hash"]
 
 def to_sample(rec: dict[str, Any], root: Path, suite: str, suite_task: str, lineno: int,
               memo: dict[Any, Any] | None = None) -> Sample:
@@ -102,17 +105,36 @@ def load_folder(root: str | Path, name: str | None = None, *, source: str = "") 
             "See docs/annotation-format.md for the layout" + (f"; {source}" if source else ""),
             folder=str(root), expected=(SUITE_FILE, RECORDS_FILE), source=source,
         )
+    cached = _cache.load(root, name)
+    if cached is not None:
+        return cached
+    memo: dict[Any, Any] = {}  # paths and image sizes, shared by the records of this load
     try:
         with listing_scope(), gc_paused():
-            return _load_folder(root, name)
+            loaded = with_data_hash(_load_folder(root, name, memo))
     except AnnotationError as exc:
         if exc.folder is None:
             exc.folder = str(root)
         raise
+    read = [root / SUITE_FILE, root / RECORDS_FILE, *(v for k, v in memo.items() if k[0] == "path" and isinstance(v, Path))]
+    _cache.store(root, name, loaded, read)
+    return loaded
 
 
-def _load_folder(root: Path, name: str | None) -> LoadedSuite:
-    memo: dict[Any, Any] = {}  # paths and image sizes, shared by the records of this load
+def with_data_hash(loaded: Any) -> Any:
+    """``loaded`` with its `LoadedSuite.data_hash` filled in (masks and depth images read);
+    anything else as it is."""
+    if not isinstance(loaded, LoadedSuite) or loaded.data_hash:
+        return loaded
+    try:
+        digest = data_hash(loaded.samples)
+    except OSError as exc:
+        raise SuiteNotFound(f"suite {loaded.name!r}: cannot read a mask or depth file: {exc}",
+                            folder=str(loaded.root)) from exc
+    return dataclasses.replace(loaded, data_hash=digest)
+
+
+def _load_folder(root: Path, name: str | None, memo: dict[Any, Any]) -> LoadedSuite:
     header = read_header(root)
     suite_name = name or header["name"]
     task = header["task"]

@@ -21,8 +21,9 @@ def _records() -> list[dict]:
 
 
 def _eager(monkeypatch) -> None:
-    """Loaders build plain dicts, as before `Meta`."""
+    """Loaders build plain dicts, as before `Meta` (a full load each time: not the suite cache)."""
     monkeypatch.setattr(Meta, "compact", classmethod(lambda cls, data, shared=None: dict(data)))
+    monkeypatch.setenv("VABENCH_NO_CACHE", "1")
 
 
 @pytest.fixture
