@@ -6,7 +6,6 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ._camera import ExecutorError, as_intrinsics, back_project, depth_at, rays
 
@@ -154,6 +153,8 @@ def lift_trace(
     raw = R * obs[:, None]
     if len(uv) == 2:
         return LiftResult(raw.copy(), True, "no interior points to optimise", raw, obs)
+
+    from scipy.optimize import minimize  # about 0.3 s to import: only when a trace is lifted
 
     upper = obs[1:-1]
     lower = np.minimum(float(min_range), upper)

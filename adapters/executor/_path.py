@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from ._camera import ExecutorError, as_intrinsics, local_planes, project
 
@@ -64,6 +63,9 @@ def densify(xyz: Any, n: int | None = None, spacing_m: float | None = None) -> n
             raise ExecutorError(f"densify needs at least as many samples as waypoints ({len(pts)}), got {total}")
         per = _split(total - 1, chords)
     bc = "natural" if len(pts) < 4 else "not-a-knot"
+    # imported when a path is densified, not with the package (scipy costs ~0.3 s at start-up)
+    from scipy.interpolate import CubicSpline
+
     spline = CubicSpline(t, pts, bc_type=bc, axis=0)
     ts = [np.linspace(t[i], t[i + 1], k, endpoint=False) for i, k in enumerate(per)]
     ts.append(t[-1:])
