@@ -180,6 +180,12 @@ class ChatAdapter(Adapter):
             prepare()
         return []
 
+    @property
+    def prepares_ahead(self) -> bool:  # type: ignore[override]
+        """An HTTP backend builds each request before it takes a send slot (see
+        `vabench.adapter.Adapter.prepares_ahead`); an in-process one answers as it is asked."""
+        return bool(getattr(self.backend, "holds_send_slots", False))
+
     async def predict(self, sample: Sample) -> Prediction:
         """Ask the backend (through the cache) and return its raw text with token usage."""
         try:  # the backend builds the messages off the event loop (images are read and encoded)

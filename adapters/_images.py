@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import base64
 import io
+import os
+import threading
+from collections import OrderedDict
 from typing import Any
 
 from PIL import Image
@@ -57,12 +60,58 @@ def ref_data_url(ref: Any) -> str:
     """A ``data:`` URL of an `ImageRef`'s bytes as stored (PNG/JPEG/WebP/GIF), else re-encoded PNG.
 
     The format is read from the magic bytes, not by opening the image: this runs once per
-    request, and suite validation has already checked that the image decodes."""
+    request, and suite validation has already checked that the image decodes. An image file
+    several samples share (a referring-expression suite asks several questions of each image)
+    is read and encoded once while it stays unchanged: the URLs of the most recently used files
+    are kept, keyed by path, size, modification time and inode, up to `URL_MEMO_BYTES`; the
+    same string then also lets the response cache reuse its digest."""
+    key = _file_key(ref)
+    if key is not None:
+        with _LOCK:
+            url = _URLS.get(key)
+            if url is not None:
+                _URLS.move_to_end(key)
+                return url
     raw = ref.read_bytes()
     fmt = _sniff(raw)
     if fmt in _MIME:
-        return f"data:{_MIME[fmt]};base64,{base64.b64encode(raw).decode('ascii')}"
-    return image_data_url(ref.open())
+        url = f"data:{_MIME[fmt]};base64,{base64.b64encode(raw).decode('ascii')}"
+    else:
+        url = image_data_url(ref.open())
+    if key is not None:
+        _remember(key, url)
+    return url
+
+
+#: The data URLs kept by `ref_data_url`, in characters (about bytes: they are ASCII).
+URL_MEMO_BYTES = 64 << 20
+_URLS: OrderedDict[tuple[str, int, int, int], str] = OrderedDict()
+_LOCK = threading.Lock()
+_kept = [0]  # characters in _URLS
+
+
+def _file_key(ref: Any) -> tuple[str, int, int, int] | None:
+    path = getattr(ref, "path", None)
+    if path is None:
+        return None
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None  # read_bytes says what is wrong
+    return (str(path), st.st_size, st.st_mtime_ns, st.st_ino)
+
+
+def _remember(key: tuple[str, int, int, int], url: str) -> None:
+    if len(url) > URL_MEMO_BYTES // 4:
+        return
+    with _LOCK:
+        if key in _URLS:
+            return
+        _URLS[key] = url
+        _kept[0] += len(url)
+        while _kept[0] > URL_MEMO_BYTES and _URLS:
+            _, old = _URLS.popitem(last=False)
+            _kept[0] -= len(old)
 
 
 def decode_data_url(url: str) -> Image.Image:

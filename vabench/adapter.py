@@ -18,13 +18,14 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from ._secrets import redact_value
+from ._sending import send_slot
 from .answer import Answer
 from .conventions import Convention
 from .errors import AdapterError
 from .registry import Spec
 from .sample import Sample
 
-__all__ = ["Adapter", "AdapterError", "OutputFormat", "Prediction", "default_args"]
+__all__ = ["Adapter", "AdapterError", "OutputFormat", "Prediction", "default_args", "send_slot"]
 
 
 @dataclass(frozen=True)
@@ -68,6 +69,12 @@ class Adapter(ABC):
     #: True when answers mostly wait on a server: the runner then parses and scores in a worker
     #: thread so that waiting requests keep being dispatched meanwhile.
     io_bound: ClassVar[bool] = False
+    #: True when :meth:`predict` builds its request first and holds `send_slot` only while the
+    #: request is at the server: the runner then hands out up to twice ``--concurrency`` samples
+    #: at once (the extra ones are prepared while others wait on the server) and bounds the
+    #: requests at the server by the slots instead. Leave False unless every request is sent
+    #: inside ``async with send_slot():``.
+    prepares_ahead: bool = False
     #: One line on what the adapter needs to run (shown by ``vabench models``).
     requires: ClassVar[str] = "nothing"
     def __init_subclass__(cls, **kwargs: Any) -> None:

@@ -19,6 +19,7 @@ import os
 import sqlite3
 import threading
 import time
+from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -42,10 +43,33 @@ def default_cache_path() -> Path:
 def _image_digest(url: str) -> dict[str, str] | str:
     if not url.startswith("data:"):
         return url  # a remote URL is its own identity
+    # the very string seen before (an image several samples share, its URL kept by the
+    # adapter): its digest, without hashing tens of kilobytes again
+    seen = _DIGESTS.get(id(url))
+    if seen is not None and seen[0] is url:
+        return {"sha256-b64": seen[1]}
     # the SHA-256 of the base64 text: standard base64 is one-to-one with the bytes, and
     # hashing the text skips decoding tens of kilobytes per request
     _, _, payload = url.partition(",")
-    return {"sha256-b64": hashlib.sha256(payload.encode("ascii", "replace")).hexdigest()}
+    digest = hashlib.sha256(payload.encode("ascii", "replace")).hexdigest()
+    if _DIGEST_MEMO_MIN <= len(url) <= _DIGEST_MEMO_CHARS // 4:
+        with _DIGEST_LOCK:
+            if id(url) not in _DIGESTS:
+                _DIGESTS[id(url)] = (url, digest)  # the string is held, so its id is not reused
+                _digest_chars[0] += len(url)
+            while _digest_chars[0] > _DIGEST_MEMO_CHARS and _DIGESTS:
+                _, (old, _) = _DIGESTS.popitem(last=False)
+                _digest_chars[0] -= len(old)
+    return {"sha256-b64": digest}
+
+
+#: Digests of the last data URLs hashed, by the identity of the string (held with it; the
+#: adapter's own memo of URLs holds the same strings, so this costs little memory of its own).
+_DIGESTS: OrderedDict[int, tuple[str, str]] = OrderedDict()
+_DIGEST_LOCK = threading.Lock()
+_DIGEST_MEMO_CHARS = 64 << 20
+_DIGEST_MEMO_MIN = 4096  # shorter URLs hash faster than a look-up would save
+_digest_chars = [0]
 
 
 def hash_images(value: Any) -> Any:

@@ -19,6 +19,7 @@ from typing import Any
 import orjson
 
 from .._secrets import url_secrets
+from .._sending import send_slot
 from ._cache import ResponseCache, cache_key
 from ._endpoints import Endpoint, EndpointPool, PoolUnavailable, parse_base_urls
 from ._errors import ClientError, EndpointUnreachable, redact
@@ -80,6 +81,10 @@ class ChatClient:
     `probe`). ``key_source`` names where the key came from (e.g. ``OPENAI_API_KEY``) so an
     auth error can say what to fix.
     """
+
+    #: Every request is sent inside `vabench.adapter.send_slot` (after it is built and its
+    #: cache entry looked up), so a run may hand this client's adapter more samples at once.
+    holds_send_slots = True
 
     def __init__(
         self,
@@ -242,7 +247,9 @@ class ChatClient:
             body["max_tokens"] = max_tokens
         body.update(gen)
         # orjson: the body carries every image as base64 text, which json.dumps scans slowly
-        text, usage, data = await self._post_with_retries(orjson.dumps(body, default=str))
+        payload = orjson.dumps(body, default=str)
+        async with send_slot():  # built: now wait for a free slot of the run, if it bounds them
+            text, usage, data = await self._post_with_retries(payload)
         self.usage.add(usage)
         if key is not None and text.strip():
             entry = {"text": text, "usage": usage.to_dict(), "model": model, "served_model": data.get("model"),

@@ -146,6 +146,14 @@ class SampleLog:
     def append(self, record: Record) -> None:
         """Write one record as one flushed line."""
         self._fh.write(line_bytes(record.to_json()) + b"\n")
+        self._flushed()
+
+    def append_all(self, records: list[Record]) -> None:
+        """Write ``records``, one line each, in one flushed write."""
+        self._fh.write(b"".join([line_bytes(r.to_json()) + b"\n" for r in records]))
+        self._flushed()
+
+    def _flushed(self) -> None:
         self._fh.flush()
         self._dirty = True
         if time.monotonic() - self._last_sync >= self._every:

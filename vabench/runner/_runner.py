@@ -16,6 +16,7 @@ from typing import Any
 
 from .. import registry
 from .._gc import gc_frozen
+from .._sending import send_slots
 from .._version import __version__
 from ..adapter import Adapter, default_args
 from ..protocols import Protocol
@@ -172,7 +173,11 @@ async def _drive(session: Session, pending: list[Sample], options: RunOptions) -
             session.sync()
 
     loop = asyncio.get_running_loop()
-    workers = [asyncio.create_task(worker()) for _ in range(min(options.concurrency, len(batches)))]
+    # an adapter that prepares ahead gets twice the samples and bounds what it sends itself
+    ahead = bool(getattr(session.adapter, "prepares_ahead", False))
+    with send_slots(options.concurrency if ahead else None):  # the tasks made here share the slots
+        workers = [asyncio.create_task(worker())
+                   for _ in range(min(options.concurrency * (2 if ahead else 1), len(batches)))]
     sync_task = asyncio.create_task(syncer())
     interrupted = False
 

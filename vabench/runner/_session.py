@@ -138,29 +138,55 @@ class Session:
             raise self.error
 
     def _score_queued(self) -> None:
+        """The scorer thread: takes every answer queued so far, scores them, and logs them in one
+        write (one system call, and one wait for the interpreter lock after it, per batch instead
+        of per answer; each batch is flushed before the next is taken)."""
         assert self._queue is not None
         while True:
-            item = self._queue.get()
-            if item is _STOP:
-                return
-            if self.error is not None:
-                continue  # the log is broken: what is left is asked again on resume
+            batch = [self._queue.get()]
+            while True:
+                try:
+                    batch.append(self._queue.get_nowait())
+                except queue.Empty:
+                    break
+            stop = any(item is _STOP for item in batch)  # whatever happens below, the thread then ends
+            done: list[Record] = []
             try:
-                if item is _SYNC:
-                    self.log.sync()
-                else:
-                    self._keep(self.record(*item))
-            except BaseException as exc:  # noqa: BLE001 - re-raised on the loop by finish/drain/close
+                for item in batch:
+                    if item is _STOP:
+                        break
+                    if self.error is not None:
+                        continue  # stopped: what is left is asked again on resume
+                    if item is _SYNC:
+                        self._keep_all(done)
+                        done = []
+                        self.log.sync()
+                    else:
+                        try:
+                            done.append(self.record(*item))
+                        except BaseException as exc:  # noqa: BLE001 - re-raised on the loop by finish/drain/close
+                            self.error = exc  # what was scored before it is still logged below
+                self._keep_all(done)
+            except BaseException as exc:  # noqa: BLE001 - the log failed: re-raised on the loop as above
                 self.error = exc
+            if stop:
+                return
 
     def _keep(self, rec: Record) -> None:
-        self.log.append(rec)
-        self.records[rec.key] = rec.summary_only()
-        self.new += 1
-        if rec.status != "ok":
-            self.failures += 1
-            self.bar.set_postfix_str(f"failures={self.failures}", refresh=False)
-        self.bar.update(1)
+        self._keep_all([rec])
+
+    def _keep_all(self, recs: list[Record]) -> None:
+        """Log ``recs`` (one write), then count them as answered."""
+        if not recs:
+            return
+        self.log.append_all(recs)
+        for rec in recs:
+            self.records[rec.key] = rec.summary_only()
+            self.new += 1
+            if rec.status != "ok":
+                self.failures += 1
+                self.bar.set_postfix_str(f"failures={self.failures}", refresh=False)
+        self.bar.update(len(recs))
 
     async def answer(self, batch: list[Sample]) -> None:
         t0 = time.perf_counter()

@@ -7,7 +7,6 @@ summaries report it; the functions of `vabench.metrics` return fractions in [0, 
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -278,4 +277,4 @@ def score_sample(
         raise TypeError(f"cannot score a {type(prediction).__name__}; give the model's text, an Answer "
                         "or an adapter's Prediction")
     result = score_answer(sample, answer, proto, raw=raw, box_sampling=box_sampling)
-    return dataclasses.replace(result, answer=answer, raw=raw, format=fmt)
+    return SampleScore(result.status, result.metrics, result.counted, result.reason, answer, raw, fmt)

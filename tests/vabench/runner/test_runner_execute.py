@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from vabench import Answer, ImageRef, Region, Sample
-from vabench.adapter import Adapter, AdapterError, OutputFormat, Prediction
+from vabench.adapter import Adapter, AdapterError, OutputFormat, Prediction, send_slot
 from vabench.protocols import EMBODIED_R1, FSD_PAPER
 from vabench.registry import Spec
 from vabench.runlog import SampleLog
@@ -243,7 +243,96 @@ def test_a_log_that_cannot_be_written_stops_the_run_with_its_error(tmp_path, mon
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(SampleLog, "append", full)
+    monkeypatch.setattr(SampleLog, "append_all", full)
     adapter = IOStub(delay=0.001)
     with pytest.raises(OSError, match="No space left"):
         run_io(tmp_path, adapter, n=30, concurrency=2)
     assert len(adapter.calls) < 30  # the workers stopped asking once the log failed
+
+
+class AheadStub(IOStub):
+    """Prepares each request (counted in ``preparing``), then sends it inside a send slot."""
+
+    prepares_ahead = True
+
+    def __init__(self, **kw):
+        super().__init__(**kw)
+        self.preparing = self.max_preparing = 0
+        self.sending = self.max_sending = 0
+
+    async def predict(self, sample):
+        self.preparing += 1
+        self.max_preparing = max(self.max_preparing, self.preparing)
+        await asyncio.sleep(0)  # built: wait for a slot
+        async with send_slot():
+            self.preparing -= 1
+            self.sending += 1
+            self.max_sending = max(self.max_sending, self.sending)
+            try:
+                return await super().predict(sample)
+            finally:
+                self.sending -= 1
+
+
+def test_an_adapter_that_prepares_ahead_gets_twice_the_samples_and_sends_at_most_concurrency(tmp_path):
+    adapter = AheadStub(delay=0.01)
+    res = run_io(tmp_path, adapter, n=40, concurrency=4)
+    assert res.status == "complete" and res.header["counts"]["ok"] == 40
+    assert adapter.max_sending == 4, "requests at the server never pass --concurrency"
+    assert adapter.max_preparing == 8, "twice --concurrency samples were handed out at once"
+    assert adapter.max_in_flight == 4
+
+
+def test_an_adapter_that_does_not_prepare_ahead_gets_concurrency_samples(tmp_path):
+    adapter = IOStub(delay=0.01)
+    run_io(tmp_path, adapter, n=40, concurrency=4)
+    assert adapter.max_in_flight == 4
+
+
+def test_outside_a_run_a_send_slot_bounds_nothing():
+    async def main():
+        async with send_slot(), send_slot():  # nested, and no run around them: no wait
+            return True
+
+    assert asyncio.run(asyncio.wait_for(main(), 5))
+
+
+def test_the_scorer_logs_a_batch_in_one_write_and_keeps_what_came_before_a_crash(tmp_path, monkeypatch):
+    from vabench.runner._session import _STOP, Session
+
+    writes: list[int] = []
+    real = SampleLog.append_all
+    monkeypatch.setattr(SampleLog, "append_all", lambda self, recs: (writes.append(len(recs)), real(self, recs)))
+
+    class Bar:
+        def update(self, n):
+            pass
+
+        def set_postfix_str(self, *a, **k):
+            pass
+
+    adapter = IOStub()
+    samples = suite(5).suite.samples
+    with SampleLog(tmp_path / "samples.jsonl") as log:
+        session = Session(adapter, FSD_PAPER, log, {}, Bar())
+        real_record = session.record
+
+        def record(sample, pred, latency):
+            if sample.id == "s03":
+                raise RuntimeError("a bug while recording")
+            return real_record(sample, pred, latency)
+
+        session.record = record
+        for s in samples:
+            session._queue.put((s, Prediction(text="[[10, 10]]"), 0.1))
+        session._queue.put(_STOP)
+        session._score_queued()  # here, not on a thread: the five answers form one batch
+    assert writes == [3]  # s00..s02 in one write; s03 crashed; s04 waits for a resume
+    assert isinstance(session.error, RuntimeError)
+    assert [r.id for r in read_run_records(tmp_path / "samples.jsonl")] == ["s00", "s01", "s02"]
+
+
+def read_run_records(path):
+    from vabench.runlog import read_records
+
+    return read_records(path)[0]

@@ -1,0 +1,43 @@
+"""The run's bound on requests at a server, for adapters that prepare their next requests
+while others are in flight ("prepare now, send later").
+
+An adapter whose ``prepares_ahead`` is True is given up to twice ``--concurrency`` samples at
+once; it builds each request (images read and encoded, cache looked up) as soon as it gets
+the sample, and holds `send_slot` only from the moment the request leaves until its answer is
+read. The requests at the server never exceed ``--concurrency``, and a slot that frees sends
+a request that is already built instead of starting to build one.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+from collections.abc import AsyncIterator, Iterator
+from contextvars import ContextVar
+
+__all__ = ["send_slot", "send_slots"]
+
+_SLOTS: ContextVar[asyncio.Semaphore | None] = ContextVar("vabench_send_slots", default=None)
+
+
+@contextlib.asynccontextmanager
+async def send_slot() -> AsyncIterator[None]:
+    """Hold one of the run's send slots while a request is at the server (no bound outside a
+    run, or in a run that gives its adapter no more samples than ``--concurrency``)."""
+    slots = _SLOTS.get()
+    if slots is None:
+        yield
+        return
+    async with slots:
+        yield
+
+
+@contextlib.contextmanager
+def send_slots(limit: int | None) -> Iterator[None]:
+    """Within the block, tasks created here (and the code they run) share ``limit`` send slots;
+    None: no bound. Used by the runner around the tasks that answer samples."""
+    token = _SLOTS.set(asyncio.Semaphore(limit) if limit is not None else None)
+    try:
+        yield
+    finally:
+        _SLOTS.reset(token)
