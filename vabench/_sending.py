@@ -10,10 +10,13 @@ a request that is already built instead of starting to build one.
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 from collections.abc import AsyncIterator, Iterator
 from contextvars import ContextVar
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # asyncio is imported by what runs a loop, not by every reader of this module
+    import asyncio
 
 __all__ = ["send_slot", "send_slots"]
 
@@ -36,6 +39,8 @@ async def send_slot() -> AsyncIterator[None]:
 def send_slots(limit: int | None) -> Iterator[None]:
     """Within the block, tasks created here (and the code they run) share ``limit`` send slots;
     None: no bound. Used by the runner around the tasks that answer samples."""
+    import asyncio
+
     token = _SLOTS.set(asyncio.Semaphore(limit) if limit is not None else None)
     try:
         yield

@@ -9,7 +9,6 @@ client.
 
 from __future__ import annotations
 
-import asyncio
 import functools
 import inspect
 from abc import ABC, abstractmethod
@@ -116,6 +115,8 @@ class Adapter(ABC):
 
     async def predict_batch(self, samples: Sequence[Sample]) -> list[Prediction | BaseException]:
         """Answer several samples; a failed sample's slot holds its exception."""
+        import asyncio  # not at import time: re-scoring and reports never need it
+
         return list(await asyncio.gather(*(self.predict(s) for s in samples), return_exceptions=True))
 
     def preflight(self, samples: Sequence[Sample]) -> list[str]:

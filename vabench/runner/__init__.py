@@ -31,7 +31,16 @@ from ._resolve import (
     preflight,
     resolve_suites,
 )
-from ._runner import RunOptions, RunResult, execute
+
+_LAZY = {"RunOptions", "RunResult", "execute"}  # from ._runner, with asyncio: only when a run is made
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        from . import _runner
+
+        return getattr(_runner, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = [
     "DERIVED_FILES",
