@@ -18,6 +18,8 @@ import threading
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from .._queues import take_all
+
 __all__ = ["Worker", "Writer"]
 
 log = logging.getLogger("vabench.client")
@@ -126,12 +128,7 @@ class Writer(_QueueThread):
 
     def _serve(self) -> None:
         while True:
-            batch = [self._queue.get()]
-            while True:
-                try:
-                    batch.append(self._queue.get_nowait())
-                except queue.Empty:
-                    break
+            batch = take_all(self._queue)
             stop = any(item is None for item in batch)
             items = [item for item in batch if item is not None]
             if items:

@@ -19,6 +19,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+from .._queues import take_all
 from ..adapter import Adapter, AdapterError, Prediction
 from ..protocols import Protocol
 from ..runlog import Record, SampleLog
@@ -143,12 +144,7 @@ class Session:
         of per answer; each batch is flushed before the next is taken)."""
         assert self._queue is not None
         while True:
-            batch = [self._queue.get()]
-            while True:
-                try:
-                    batch.append(self._queue.get_nowait())
-                except queue.Empty:
-                    break
+            batch = take_all(self._queue)
             stop = any(item is _STOP for item in batch)  # whatever happens below, the thread then ends
             done: list[Record] = []
             try:
