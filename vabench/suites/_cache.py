@@ -17,8 +17,9 @@ also reports every annotation problem as it always does. An entry is written onl
 files are at least `SETTLED_S` old, so a file rewritten within one tick of the filesystem's
 clock can never pass for the version that was read. Entries are written by a rename (never
 torn), and read only from a folder and files that belong to the current user and that no one
-else can write, as they are unpickled. The least recently used entries are deleted once all
-of them pass ``$VABENCH_CACHE_MAX_MB`` (default 2,000). ``VABENCH_NO_CACHE=1`` turns the
+else can write, as they are unpickled. Each time an entry is written, the entries of folders
+that are gone are deleted, then the least recently used once all of them pass
+``$VABENCH_CACHE_MAX_MB`` (default 2,000). ``VABENCH_NO_CACHE=1`` turns the
 cache off.
 """
 
@@ -43,7 +44,7 @@ from ._common import LoadedSuite, cache_dir, gc_paused
 __all__ = ["DEFAULT_MAX_MB", "SETTLED_S", "enabled", "entry_path", "fingerprint", "load", "prune", "store"]
 
 #: Bumped whenever what an entry holds changes shape.
-FORMAT = 1
+FORMAT = 2
 #: Samples per pickle in an entry (each pickle's memo is freed before the next is written).
 CHUNK = 2000
 #: Files modified more recently than this (seconds) are not cached yet.
@@ -119,8 +120,11 @@ def load(root: Path, name: str | None) -> LoadedSuite | None:
         return None
     try:
         with open(path, "rb") as fh, gc_paused():  # thousands of acyclic objects, all kept
-            fmt, files, recorded, head, size = pickle.load(fh)
-            if fmt != FORMAT or not isinstance(head, LoadedSuite) or fingerprint(Path(p) for p in files) != recorded:
+            fmt, _ = pickle.load(fh)
+            if fmt != FORMAT:
+                return None
+            files, recorded, head, size = pickle.load(fh)
+            if not isinstance(head, LoadedSuite) or fingerprint(Path(p) for p in files) != recorded:
                 return None  # stale: its samples are never read
             samples: list[Any] = []
             while len(samples) < size:
@@ -140,15 +144,33 @@ def _max_bytes() -> float:
         return DEFAULT_MAX_MB * 1e6
 
 
+def _useless(entry: Path) -> bool:
+    """An entry no load can use again: of another format, unreadable, not private, or of a
+    folder that is gone (a temporary suite, a moved dataset). Reads only its first, tiny pickle."""
+    if not _private(entry):
+        return True
+    try:
+        with open(entry, "rb") as fh:
+            fmt, root = pickle.load(fh)
+    except Exception:  # noqa: BLE001 - torn or foreign
+        return True
+    return fmt != FORMAT or not os.path.isdir(root)
+
+
 def prune(folder: Path, keep: Path, limit: float) -> None:
-    """Delete the least recently used entries of ``folder`` until they total at most ``limit``
-    bytes (``keep``, the entry just written, stays)."""
+    """Delete the entries of ``folder`` no load can use again, then the least recently used
+    until they total at most ``limit`` bytes (``keep``, the entry just written, stays)."""
     entries = []
     with contextlib.suppress(OSError):
         for item in os.scandir(folder):
             if item.name.endswith(".pickle") and item.is_file(follow_symlinks=False):
                 st = item.stat(follow_symlinks=False)
-                entries.append((st.st_mtime_ns, st.st_size, Path(item.path)))
+                entry = Path(item.path)
+                if entry != keep and _useless(entry):
+                    with contextlib.suppress(OSError):
+                        entry.unlink()
+                    continue
+                entries.append((st.st_mtime_ns, st.st_size, entry))
     total = sum(size for _, size, _ in entries)
     for _, size, entry in sorted(entries, key=lambda e: e[0]):
         if total <= limit:
@@ -183,7 +205,8 @@ def store(root: Path, name: str | None, loaded: LoadedSuite, files: Iterable[Pat
         samples = list(loaded.samples)
         with os.fdopen(fd, "wb") as fh:
             head = dataclasses.replace(loaded, samples=[])
-            pickle.dump((FORMAT, files, recorded, head, len(samples)), fh, protocol=pickle.HIGHEST_PROTOCOL)
+            pickle.dump((FORMAT, str(Path(root).resolve())), fh, protocol=pickle.HIGHEST_PROTOCOL)
+            pickle.dump((files, recorded, head, len(samples)), fh, protocol=pickle.HIGHEST_PROTOCOL)
             for i in range(0, len(samples), CHUNK):  # a pickler's memo holds what it wrote: bounded per chunk
                 pickle.dump(samples[i : i + CHUNK], fh, protocol=pickle.HIGHEST_PROTOCOL)
         os.replace(tmp, path)

@@ -226,3 +226,15 @@ def test_an_entry_of_many_pickles_reads_back_whole(suite, full_loads, monkeypatc
     assert len(first.samples) > 4
     _same(first, load_suite(str(suite)))
     assert len(full_loads) == 1
+
+
+def test_entries_of_folders_that_are_gone_are_deleted_when_another_is_written(suite, point_suite, tmp_path):
+    gone = _aged(Path(shutil.copytree(suite, tmp_path / "temporary")))
+    load_suite(str(gone))
+    entry = _cache.entry_path(gone, None)
+    assert entry.is_file()
+    shutil.rmtree(gone)
+    (entry.parent / "0123-torn.pickle").write_bytes(b"\x80\x05 not a whole pickle")
+    load_suite(str(point_suite))  # writes its entry, and clears what no load can use
+    assert not entry.exists() and not (entry.parent / "0123-torn.pickle").exists()
+    assert _cache.entry_path(point_suite, None).is_file()
