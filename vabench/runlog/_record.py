@@ -100,6 +100,12 @@ class Record:
             values["id"] = str(ident)
         values["metrics"] = dict(metrics or {})
         values["extra"] = extra
+        return cls._filled(values)
+
+    @classmethod
+    def _filled(cls, values: Mapping[str, Any]) -> Record:
+        """An instance holding ``values``, every field present (what the frozen dataclass's
+        __init__ would store), without its field-by-field set-up."""
         rec = object.__new__(cls)
         rec.__dict__.update(values)
         return rec
@@ -111,21 +117,13 @@ class Record:
         keys = values.keys()
         if not (_REQUIRED_SET <= keys <= _BUILD_FIELDS):
             raise TypeError(f"a record needs {', '.join(_REQUIRED)} and takes only its fields; got {', '.join(keys)}")
-        rec = object.__new__(cls)
-        fill = rec.__dict__
-        fill.update(_DEFAULTS)
-        fill["metrics"], fill["extra"] = {}, {}
-        fill.update(values)
-        return rec
+        return cls._filled({**_DEFAULTS, "metrics": {}, "extra": {}, **values})
 
     def summary_only(self) -> Record:
         """This record without the model's answer (``raw``, ``format``, ``parsed``, ``usage``):
         what a run's summary and resume decisions read, kept in memory while the full record
         lives in the log."""
-        rec = object.__new__(Record)
-        rec.__dict__.update(self.__dict__)
-        rec.__dict__.update(_ANSWER_LESS)
-        return rec
+        return self._filled({**self.__dict__, **_ANSWER_LESS})
 
     def replace(self, **changes: Any) -> Record:
         data = {k: getattr(self, k) for k in (*_FIELDS, "extra")}

@@ -75,11 +75,9 @@ def score_record(
                                format=dict(fmt) if fmt else None,
                                parsed=answer.to_json() if answer is not None else None, extra=extra, **fields)
     assert result.answer is not None  # score_sample always returns what it scored
-    sub = sample.meta.get("subtask")
-    values = {"suite": sample.suite, "id": sample.id, "task": sample.task, "status": result.status,
-              "reason": result.reason, "raw": result.raw, "format": result.format, "parsed": result.answer.to_json(),
-              "metrics": result.metrics, "counted": result.counted, "group": sample.group,
-              "subtask": None if sub is None else str(sub), **fields}
+    values = {**_base(sample), "status": result.status, "reason": result.reason, "raw": result.raw,
+              "format": result.format, "parsed": result.answer.to_json(), "metrics": result.metrics,
+              "counted": result.counted, **fields}
     if extra:
         values["extra"] = dict(extra)
     return Record.build(values)
