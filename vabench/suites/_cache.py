@@ -29,6 +29,7 @@ import contextlib
 import dataclasses
 import functools
 import hashlib
+import logging
 import os
 import pickle
 import stat
@@ -42,6 +43,8 @@ from typing import Any
 from ._common import LoadedSuite, cache_dir, gc_paused
 
 __all__ = ["DEFAULT_MAX_MB", "SETTLED_S", "enabled", "entry_path", "fingerprint", "load", "prune", "store"]
+
+log = logging.getLogger("vabench.suites")
 
 #: Bumped whenever what an entry holds changes shape.
 FORMAT = 2
@@ -138,10 +141,18 @@ def load(root: Path, name: str | None) -> LoadedSuite | None:
 
 
 def _max_bytes() -> float:
-    try:
-        return float(os.environ.get("VABENCH_CACHE_MAX_MB", DEFAULT_MAX_MB)) * 1e6
-    except ValueError:
+    given = os.environ.get("VABENCH_CACHE_MAX_MB", "")
+    if not given:
         return DEFAULT_MAX_MB * 1e6
+    try:
+        limit = float(given)
+        if not limit >= 0:
+            raise ValueError
+    except ValueError:
+        log.warning("VABENCH_CACHE_MAX_MB=%r is not a number of megabytes; the suite cache keeps %d MB",
+                    given, DEFAULT_MAX_MB)
+        return DEFAULT_MAX_MB * 1e6
+    return limit * 1e6
 
 
 def _useless(entry: Path) -> bool:

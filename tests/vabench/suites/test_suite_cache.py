@@ -238,3 +238,12 @@ def test_entries_of_folders_that_are_gone_are_deleted_when_another_is_written(su
     load_suite(str(point_suite))  # writes its entry, and clears what no load can use
     assert not entry.exists() and not (entry.parent / "0123-torn.pickle").exists()
     assert _cache.entry_path(point_suite, None).is_file()
+
+
+@pytest.mark.parametrize("given", ["lots", "-5", "nan"])
+def test_a_cache_size_that_is_not_megabytes_is_said_and_the_default_kept(suite, monkeypatch, caplog, given):
+    monkeypatch.setenv("VABENCH_CACHE_MAX_MB", given)
+    with caplog.at_level("WARNING", logger="vabench.suites"):
+        load_suite(str(suite))
+    assert f"VABENCH_CACHE_MAX_MB={given!r} is not a number of megabytes" in caplog.text
+    assert _cache.entry_path(suite, None).is_file()
