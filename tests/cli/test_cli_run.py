@@ -224,5 +224,31 @@ def test_demo_reproduces_the_committed_leaderboard(tmp_path):
     if not (committed / "leaderboard.csv").is_file():
         pytest.fail("reports/leaderboard.csv is missing from the checkout; run `vabench demo`")
     vabench("demo", "--out", "runs/demo", "--quiet", "--gallery", "1", cwd=tmp_path)
-    for name in ("leaderboard.csv", "leaderboard.md"):
-        assert (tmp_path / "reports" / name).read_bytes() == (committed / name).read_bytes(), name
+    made = tmp_path / "reports"
+    assert (made / "leaderboard.md").read_bytes() == (committed / "leaderboard.md").read_bytes()
+    _same_board_csv(made / "leaderboard.csv", committed / "leaderboard.csv")
+
+
+#: Columns of leaderboard.csv that hold numbers computed from the samples.
+_NUMBERS = ("value", "ci_low", "ci_high")
+
+
+def _same_board_csv(made: Path, committed: Path) -> None:
+    """Byte for byte, except the executor's metres of models whose traces are float
+    computations (``exec_*`` rows): those may differ in the seventh significant digit between
+    CPUs (the executor's lifting and densifying go through NumPy's and OpenBLAS's SIMD kernels,
+    which round differently on AVX2 and AVX-512), and must agree to 1e-5 relative or a micrometre
+    (a success rate moves by a whole trial, far more)."""
+    import csv
+
+    if made.read_bytes() == committed.read_bytes():
+        return
+    got, want = (list(csv.DictReader(p.read_text(encoding="utf-8").splitlines())) for p in (made, committed))
+    assert [list(r) for r in got[:1]] == [list(r) for r in want[:1]] and len(got) == len(want)
+    for a, b in zip(got, want, strict=True):
+        if not a["column"].startswith("exec_"):
+            assert a == b
+            continue
+        assert {k: v for k, v in a.items() if k not in _NUMBERS} == {k: v for k, v in b.items() if k not in _NUMBERS}
+        for k in _NUMBERS:
+            assert (a[k] == b[k] or float(a[k]) == pytest.approx(float(b[k]), rel=1e-5, abs=1e-6)), (a, b)
