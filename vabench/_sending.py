@@ -11,9 +11,9 @@ a request that is already built instead of starting to build one.
 from __future__ import annotations
 
 import contextlib
-from collections.abc import AsyncIterator, Iterator
+from collections.abc import Iterator
 from contextvars import ContextVar
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # asyncio is imported by what runs a loop, not by every reader of this module
     import asyncio
@@ -23,16 +23,29 @@ __all__ = ["send_slot", "send_slots"]
 _SLOTS: ContextVar[asyncio.Semaphore | None] = ContextVar("vabench_send_slots", default=None)
 
 
-@contextlib.asynccontextmanager
-async def send_slot() -> AsyncIterator[None]:
-    """Hold one of the run's send slots while a request is at the server (no bound outside a
-    run, or in a run that gives its adapter no more samples than ``--concurrency``)."""
-    slots = _SLOTS.get()
-    if slots is None:
-        yield
-        return
-    async with slots:
-        yield
+class _SendSlot:
+    """`send_slot`'s context manager: a plain class, as it is entered once per request (a
+    generator-based one costs a generator, its frames and a wrapper object each time)."""
+
+    __slots__ = ("_slots",)
+
+    def __init__(self) -> None:
+        self._slots = _SLOTS.get()
+
+    async def __aenter__(self) -> None:
+        if self._slots is not None:
+            await self._slots.acquire()
+
+    async def __aexit__(self, *exc: Any) -> None:
+        if self._slots is not None:
+            self._slots.release()
+
+
+def send_slot() -> _SendSlot:
+    """Hold one of the run's send slots while a request is at the server (``async with``; no
+    bound outside a run, or in a run that gives its adapter no more samples than
+    ``--concurrency``)."""
+    return _SendSlot()
 
 
 @contextlib.contextmanager

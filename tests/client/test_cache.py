@@ -134,3 +134,69 @@ def test_two_processes_write_and_read_at_once(tmp_path):
     assert len(cache) == 3 * n
     assert all(cache.get(f"{w}-{i}") == {"text": f"{w} {i}"} for w in "ab" for i in range(0, n, 37))
     assert json.loads(json.dumps(cache.get("shared-5"))) == {"text": "shared 5"}
+
+
+def test_a_lookup_does_not_wait_for_a_write_in_progress(tmp_path):
+    """Lookups (the prepare thread) and writes (the writer thread) use their own connections:
+    a write that holds its connection, as a long transaction does, never holds up a lookup."""
+    import threading
+
+    cache = ResponseCache(tmp_path / "c.sqlite")
+    cache.put("k", {"text": "stored"})
+    done: list[dict | None] = []
+    with cache._locks["write"]:  # a write in progress on the other thread
+        reader = threading.Thread(target=lambda: done.append(cache.get("k")))
+        reader.start()
+        reader.join(timeout=10)
+        assert done == [{"text": "stored"}], "the lookup waited for the write"
+    assert cache.put("k2", {"text": "later"}) and cache.get("k2") == {"text": "later"}
+    assert len(cache) == 2
+    cache.close()
+    assert cache.get("k") == {"text": "stored"}  # reopened on use
+
+
+def _walk_reference(value):
+    """hash_images as the plain recursive walk over the abstract types (no shortcuts)."""
+    from collections.abc import Mapping
+
+    from vabench.client._cache import _image_digest
+
+    if isinstance(value, Mapping):
+        out = {}
+        for k, v in value.items():
+            if k == "image_url" and isinstance(v, Mapping) and isinstance(v.get("url"), str):
+                out[k] = {**{kk: vv for kk, vv in v.items() if kk != "url"}, "url": _image_digest(v["url"])}
+            else:
+                out[k] = _walk_reference(v)
+        return out
+    if isinstance(value, (list, tuple)):
+        return [_walk_reference(v) for v in value]
+    return value
+
+
+def test_hash_images_matches_the_plain_walk_on_any_message_shape():
+    import types
+
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from vabench.client._cache import hash_images
+
+    urls = st.sampled_from(["data:image/png;base64," + "QUJD" * 2000, "data:image/jpeg;base64,eHl6",
+                            "https://example.org/a.png", "data:,"])
+    leaves = st.one_of(st.none(), st.booleans(), st.integers(), st.floats(allow_nan=False), st.text(max_size=8))
+    image = st.builds(lambda u, d: {"url": u, **({"detail": d} if d else {})}, urls, st.sampled_from([None, "low"]))
+
+    def containers(children):
+        keyed = st.dictionaries(st.sampled_from(["role", "content", "type", "text", "image_url", "x"]), children,
+                                max_size=4)
+        return st.one_of(keyed, keyed.map(types.MappingProxyType), st.lists(children, max_size=4),
+                         st.lists(children, max_size=3).map(tuple),
+                         st.builds(lambda i: {"type": "image_url", "image_url": i}, image))
+
+    @settings(max_examples=300, deadline=None)
+    @given(st.recursive(leaves, containers, max_leaves=20))
+    def check(messages):
+        assert hash_images(messages) == _walk_reference(messages)
+
+    check()

@@ -74,15 +74,18 @@ _digest_chars = [0]
 
 def hash_images(value: Any) -> Any:
     """A copy of ``messages`` with every ``image_url.url`` data URL replaced by its content hash."""
-    if isinstance(value, Mapping):
+    kind = type(value)
+    if kind is dict or (kind is not list and kind is not tuple and isinstance(value, Mapping)):
         out = {}
         for k, v in value.items():
             if k == "image_url" and isinstance(v, Mapping) and isinstance(v.get("url"), str):
                 out[k] = {**{kk: vv for kk, vv in v.items() if kk != "url"}, "url": _image_digest(v["url"])}
+            elif type(v) is str:  # most values: text, roles, types (no walk, no ABC checks)
+                out[k] = v
             else:
                 out[k] = hash_images(v)
         return out
-    if isinstance(value, (list, tuple)):
+    if kind is list or kind is tuple or isinstance(value, (list, tuple)):
         return [hash_images(v) for v in value]
     return value
 
@@ -122,15 +125,19 @@ class ResponseCache:
     def __init__(self, path: str | Path | None = None, *, busy_timeout_s: float = 30.0) -> None:
         self.path = Path(path) if path is not None else default_cache_path()
         self.busy_timeout_s = busy_timeout_s
-        self._conn: sqlite3.Connection | None = None
-        self._lock = threading.Lock()
+        # one connection to read and one to write (WAL: a lookup never waits for a write's
+        # transaction), each used under its own lock
+        self._conns: dict[str, sqlite3.Connection] = {}
+        self._locks = {"read": threading.Lock(), "write": threading.Lock()}
         self._broken = False
         self.hits = 0
         self.misses = 0
 
-    def _connect(self) -> sqlite3.Connection | None:
-        if self._conn is not None or self._broken:
-            return self._conn
+    def _connect(self, role: str) -> sqlite3.Connection | None:
+        """The ``read`` or ``write`` connection (opened on first use); call under its lock."""
+        conn = self._conns.get(role)
+        if conn is not None or self._broken:
+            return conn
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             conn = sqlite3.connect(str(self.path), timeout=self.busy_timeout_s, check_same_thread=False, isolation_level=None)
@@ -141,7 +148,7 @@ class ResponseCache:
         except (sqlite3.Error, OSError) as exc:
             self._disable(f"cannot open it ({exc})")
             return None
-        self._conn = conn
+        self._conns[role] = conn
         return conn
 
     def _disable(self, why: str) -> None:
@@ -154,8 +161,8 @@ class ResponseCache:
 
     def get(self, key: str) -> dict[str, Any] | None:
         """The stored object, or None on a miss, a bad entry or an unreadable cache."""
-        with self._lock:
-            conn = self._connect()
+        with self._locks["read"]:
+            conn = self._connect("read")
             if conn is None:
                 return None
             try:
@@ -193,8 +200,8 @@ class ResponseCache:
                 rows.append((key, orjson.dumps(dict(value), default=str, option=orjson.OPT_SORT_KEYS).decode(), now))
         if not rows:
             return 0
-        with self._lock:
-            conn = self._connect()
+        with self._locks["write"]:
+            conn = self._connect("write")
             if conn is None:
                 return 0
             try:
@@ -207,15 +214,16 @@ class ResponseCache:
         return len(rows)
 
     def __len__(self) -> int:
-        with self._lock:
-            conn = self._connect()
+        with self._locks["read"]:
+            conn = self._connect("read")
             if conn is None:
                 return 0
             return int(conn.execute("SELECT COUNT(*) FROM responses").fetchone()[0])
 
     def close(self) -> None:
-        """Close the connection (reopened on next use)."""
-        with self._lock:
-            if self._conn is not None:
-                self._conn.close()
-                self._conn = None
+        """Close the connections (reopened on next use)."""
+        for role, lock in self._locks.items():
+            with lock:
+                conn = self._conns.pop(role, None)
+                if conn is not None:
+                    conn.close()

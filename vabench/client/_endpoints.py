@@ -85,11 +85,17 @@ class Endpoint:
         self.why_closed = ""  # what closed it: the breaker or the server's Retry-After
         self.last_failure = ""
         self.served = 0
+        self._routes: dict[tuple[str, str], str] = {}  # (url, path) -> URL: one per request otherwise
 
     def route(self, path: str) -> str:
         """The URL of ``path`` under this endpoint, keeping its query string (``?api-version=…``)."""
-        parts = urlsplit(self.url)
-        return urlunsplit((parts.scheme, parts.netloc, parts.path + path, parts.query, ""))
+        key = (self.url, path)
+        routed = self._routes.get(key)
+        if routed is None:
+            parts = urlsplit(self.url)
+            routed = urlunsplit((parts.scheme, parts.netloc, parts.path + path, parts.query, ""))
+            self._routes[key] = routed
+        return routed
 
     @property
     def label(self) -> str:
@@ -153,6 +159,9 @@ class EndpointPool:
         return [e.label for e in self.endpoints]
 
     def _pick(self, now: float) -> Endpoint | None:
+        if len(self.endpoints) == 1:  # the usual case: one server, no choice to make
+            only = self.endpoints[0]
+            return only if only.open_until <= now and only.in_flight < self.max_in_flight else None
         free = [e for e in self.endpoints if e.open_until <= now and e.in_flight < self.max_in_flight]
         if not free:
             return None

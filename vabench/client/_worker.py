@@ -41,6 +41,9 @@ class _QueueThread:
         self._lock = threading.Lock()
 
     def _start(self) -> None:
+        thread = self._thread
+        if thread is not None and thread.is_alive():  # running: no lock needed to see it
+            return
         with self._lock:
             if self._thread is None or not self._thread.is_alive():
                 self._thread = threading.Thread(target=self._serve, name=self.name, daemon=True)
