@@ -1,8 +1,8 @@
 """metrics: pure metric functions over NumPy arrays (numpy and scipy only, no vabench).
 
-Points (``point_accuracy``, ``box_points``, ``box_hit_fraction``, ``box_grey_mean``), traces
-(``trace_errors`` and its pieces, ``trace_errors_embodied_r1``), multiple choice
-(``match_choice``), judge replies (``parse_judge_score``) and confidence intervals
+Points (``point_accuracy``, ``point_hits``, ``box_points``, ``box_hit_fraction``,
+``box_grey_mean``), traces (``trace_errors`` and its pieces, ``trace_errors_embodied_r1``),
+multiple choice (``match_choice``), judge replies (``parse_judge_score``) and confidence intervals
 (``bootstrap_ci``, ``paired_bootstrap``), summary blocks (``mean_block``, ``ratio_block``,
 ``rate_block``: the one builder of ``{value, ci_low, ci_high, n}``), and ``METRICS``
 (`metrics.catalog`): every metric a run's summary can hold, as logged, with its unit,
@@ -20,6 +20,7 @@ from .points import (
     box_hit_fraction,
     box_points,
     point_accuracy,
+    point_hits,
     summed_area,
 )
 from .stats import bootstrap_ci, paired_bootstrap
@@ -47,6 +48,7 @@ __all__ = [
     "paired_bootstrap",
     "parse_judge_score",
     "point_accuracy",
+    "point_hits",
     "rate_block",
     "ratio_block",
     "resample_trace",

@@ -27,6 +27,7 @@ __all__ = [
     "box_hit_fraction",
     "box_points",
     "point_accuracy",
+    "point_hits",
     "summed_area",
 ]
 
@@ -58,11 +59,12 @@ def _mask_contains(mask: np.ndarray, pts: np.ndarray) -> np.ndarray:
     return out
 
 
-def point_accuracy(points: Any, region: Any) -> float:
-    """Fraction of ``points`` (N, 2) inside ``region``; 0.0 when there are no points."""
+def point_hits(points: Any, region: Any) -> tuple[int, int]:
+    """How many of ``points`` (N, 2) lie inside ``region``, and how many points there are: the
+    counts behind `point_accuracy` (a micro average sums them over samples)."""
     pts = _as_points(points)
     if len(pts) == 0:
-        return 0.0
+        return 0, 0
     if isinstance(region, np.ndarray):
         if region.ndim != 2:
             raise ValueError(f"a mask region must be a 2-D array, got shape {region.shape}")
@@ -76,7 +78,13 @@ def point_accuracy(points: Any, region: Any) -> float:
         )
     if inside.shape != (len(pts),):
         raise ValueError(f"region.contains returned shape {inside.shape} for {len(pts)} points")
-    return float(np.count_nonzero(inside)) / len(pts)
+    return int(np.count_nonzero(inside)), len(pts)
+
+
+def point_accuracy(points: Any, region: Any) -> float:
+    """Fraction of ``points`` (N, 2) inside ``region``; 0.0 when there are no points."""
+    hits, total = point_hits(points, region)
+    return hits / total if total else 0.0
 
 
 def _sorted_boxes(box: Any) -> tuple[np.ndarray, bool]:

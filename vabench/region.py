@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 __all__ = ["Region"]
+
+#: Up to this many point-box pairs, a boxes-only region answers `Region.contains` in plain
+#: floats (a model's answer has a handful of points; the array path has a fixed cost of ~20 µs).
+_FEW = 64
 
 
 def _as_boxes(boxes: Any) -> np.ndarray:
@@ -121,6 +126,8 @@ class Region:
         if pts.size == 0:
             return np.zeros(0, dtype=bool)
         pts = pts.reshape(-1, 2)
+        if self._mask_source is None and len(pts) * self.boxes.shape[0] <= _FEW:
+            return self._contains_few(pts)
         x, y = pts[:, 0], pts[:, 1]
         finite = np.isfinite(x) & np.isfinite(y)
         inside = np.zeros(len(pts), dtype=bool)
@@ -149,6 +156,22 @@ class Region:
                 yi = np.floor(y[idx]).astype(np.intp)
                 inside[idx] |= mask[yi, xi]
         return inside & in_image
+
+    def _contains_few(self, pts: np.ndarray) -> np.ndarray:
+        """`contains` for a boxes-only region and a few points (a model's answer to one
+        sample): the same comparisons in plain floats, without a dozen array operations."""
+        boxes = self.boxes.tolist()
+        size = self._size
+        w, h = size if size is not None else (math.inf, math.inf)
+        out = []
+        for x, y in pts.tolist():
+            if not (math.isfinite(x) and math.isfinite(y)):
+                out.append(False)
+            elif size is not None and not (0 <= x < w and 0 <= y < h):
+                out.append(False)
+            else:
+                out.append(any(x1 <= x <= x2 and y1 <= y <= y2 for x1, y1, x2, y2 in boxes))
+        return np.array(out, dtype=bool)
 
     def _image_size(self, width: int | None, height: int | None) -> tuple[int, int]:
         if width is None or height is None:

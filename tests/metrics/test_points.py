@@ -13,6 +13,7 @@ from vabench.metrics import (
     box_hit_fraction,
     box_points,
     point_accuracy,
+    point_hits,
     summed_area,
 )
 
@@ -73,6 +74,33 @@ def test_accuracy_bounded_and_order_invariant(pts, rnd):
     assert 0.0 <= acc <= 1.0
     assert acc == point_accuracy(shuffled, region)
     assert acc == pytest.approx(sum(bool(region.contains([p])[0]) for p in pts) / len(pts) if pts else 0.0)
+
+
+def _brute_hits(pts, boxes, size) -> int:
+    """Independent reference: each point against each box by hand (closed boxes, inside the image)."""
+    w, h = size
+    hits = 0
+    for x, y in pts:
+        in_image = 0 <= x < w and 0 <= y < h
+        hits += in_image and any(x1 <= x <= x2 and y1 <= y <= y2 for x1, y1, x2, y2 in boxes)
+    return hits
+
+
+@given(point_lists)
+def test_hits_are_the_counts_behind_accuracy(pts):
+    boxes = [[100, 100, 300, 250], [400, 50, 420, 470]]
+    region = Region(boxes=boxes, size=(640, 480))
+    hits, total = point_hits(pts, region)
+    assert total == len(pts)
+    assert hits == _brute_hits(pts, boxes, (640, 480))
+    assert point_accuracy(pts, region) == (hits / total if total else 0.0)
+
+
+def test_hits_on_a_bare_mask_and_on_no_points():
+    mask = np.zeros((4, 6), bool)
+    mask[1, 2] = True
+    assert point_hits([[2.0, 1.0], [2.99, 1.99], [3.0, 1.0], [np.nan, 1.0]], mask) == (2, 4)
+    assert point_hits([], mask) == (0, 0)
 
 
 # -- box_points -----------------------------------------------------------------------------

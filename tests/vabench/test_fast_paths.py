@@ -126,3 +126,43 @@ def test_gc_frozen_leaves_others_freezes_alone_and_restores():
         assert gc.get_freeze_count() == before, "a freeze made by someone else stays"
     finally:
         gc.unfreeze()
+
+
+@given(st.one_of(
+    st.dictionaries(st.text(max_size=5),
+                    st.one_of(st.none(), st.booleans(), st.integers(), st.floats(), st.text(max_size=5)), max_size=5),
+    st.dictionaries(st.text(max_size=3), st.one_of(st.tuples(st.integers()), st.lists(st.floats(), max_size=2),
+                                                    st.just(b"x"), st.integers()), max_size=3),
+))
+def test_jsonable_of_a_plain_dict_is_what_the_json_round_trip_gives(value):
+    import json
+
+    from vabench.runner._session import jsonable
+
+    got = jsonable(value)
+    assert got is not value
+    reference = json.loads(json.dumps(value, default=str))
+    assert json.dumps(got, sort_keys=True) == json.dumps(reference, sort_keys=True)
+    assert [type(v) for v in got.values()] == [type(v) for v in reference.values()]
+
+
+_COORD = st.one_of(st.floats(-50, 700), st.sampled_from([math.nan, math.inf, -math.inf, 0.0, 640.0, 480.0]))
+
+
+@given(st.lists(st.tuples(_COORD, _COORD), min_size=1, max_size=12),
+       st.lists(st.tuples(_COORD, _COORD, _COORD, _COORD), min_size=1, max_size=4),
+       st.sampled_from([None, (640, 480), (1, 1)]))
+def test_a_boxes_only_region_answers_few_points_as_the_array_path_does(pts, boxes, size):
+    from vabench import region as region_module
+    from vabench.region import Region
+
+    region = Region(boxes=boxes, size=size)
+    fast = region.contains(pts)
+    saved = region_module._FEW
+    region_module._FEW = -1  # every call takes the array path
+    try:
+        general = region.contains(pts)
+    finally:
+        region_module._FEW = saved
+    assert fast.dtype == general.dtype == bool
+    assert fast.tolist() == general.tolist()

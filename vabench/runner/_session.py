@@ -29,8 +29,13 @@ from ._score import error_record, rescore_record, score_record, scoring_failure
 __all__ = ["Session", "jsonable", "to_ask"]
 
 
+_SCALARS = frozenset({str, int, float, bool, type(None)})
+
+
 def jsonable(value: Any) -> Any:
     """``value`` as plain JSON types (anything else as its ``str``)."""
+    if type(value) is dict and all(type(k) is str and type(v) in _SCALARS for k, v in value.items()):
+        return dict(value)  # already plain (an adapter's request summary, per answer): no round trip
     return json.loads(json.dumps(value, default=str))
 
 

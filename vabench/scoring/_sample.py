@@ -134,10 +134,8 @@ def _score_point(sample: Sample, answer: Answer, protocol: Protocol, raw: str | 
         ipts[finite] = np.floor(pts[finite]).astype(np.int64)
         acc = soft_score(ipts, grey)
         return _point_result(acc * len(pts), len(pts), acc)
-    region = _binary_region(sample.region, protocol)
-    acc = float(metrics.point_accuracy(pts, region))
-    hits = int(np.count_nonzero(region.contains(pts)))
-    return _point_result(hits, len(pts), acc)
+    hits, total = metrics.point_hits(pts, _binary_region(sample.region, protocol))
+    return _point_result(hits, total, hits / total)
 
 
 def _dropped(exc: er1.Dropped) -> SampleScore:
