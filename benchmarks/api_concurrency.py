@@ -1,8 +1,13 @@
 """Throughput of ``vabench run`` at 16, 64 and 256 requests in flight, against a bare client loop.
 
-A loopback OpenAI-compatible server (tests/fixtures/fake_openai_server.py, in its own
-process, listen backlog 4096, 127.0.0.1 only) answers every request after ``--delay``
-seconds (200 ms). For each level the script times, in the same invocation:
+A loopback OpenAI-compatible server in its own process (listen backlog 4096, 127.0.0.1 only)
+answers every request after ``--delay`` seconds (200 ms). By default it is
+benchmarks/_loopback_server.py: one aiohttp event loop that records nothing, so its cost per
+request is small and the same for every request of the benchmark. ``--server fixture`` uses
+the test fixture tests/fixtures/fake_openai_server.py instead: a thread per connection that
+parses and keeps every request, so it costs more the more it has served, and the loop timed
+after another pays for what came before. For each level the script times, in the same
+invocation:
 
 - ``vabench run`` over a 1,000-sample point suite (mini-point's images, instructions and
   boxes replicated; the masks are left out, as decoding a mask is a per-dataset cost of
@@ -13,12 +18,15 @@ seconds (200 ms). For each level the script times, in the same invocation:
 
 The ideal is ``ceil(n / level) * delay``. Printed per level: fraction of ideal for both, their
 ratio, and the run's CPU per request (process CPU minus the median of three one-sample runs
-of the same command, over the extra samples). Targets: the run >= 0.9 of the bare loop at every level;
->= 0.9 of ideal at 16, >= 0.75 at 64, >= 0.6 at 256; <= 2 ms CPU per request. Exits 1 when
-any is missed, 2 when the setup fails. The server shares the machine's cores, so on a busy
+of the same command, over the extra samples). Each level times both loops ``--repeat`` times
+(3), interleaved, and compares the best of each: a 1-second timing on a shared 2-core
+machine varies by a tenth from one try to the next, in either direction. Targets: the run
+>= 0.9 of the bare loop at every level; >= 0.9 of ideal at 16, >= 0.75 at 64, >= 0.6 at 256;
+<= 2 ms CPU per request. Exits 1 when any is missed, 2 when the setup fails. The server shares the machine's cores, so on a busy
 machine the figures drop: rerun when it is quiet.
 
     python benchmarks/api_concurrency.py [--samples 1000] [--delay 0.2] [--levels 16,64,256]
+                                         [--repeat 3] [--server lean|fixture]
 """
 
 from __future__ import annotations
@@ -40,7 +48,8 @@ from pathlib import Path
 from typing import NoReturn
 
 ROOT = Path(__file__).resolve().parents[1]
-SERVER = ROOT / "tests" / "fixtures" / "fake_openai_server.py"
+SERVERS = {"lean": ROOT / "benchmarks" / "_loopback_server.py",
+           "fixture": ROOT / "tests" / "fixtures" / "fake_openai_server.py"}
 MINI_POINT = ROOT / "annotations" / "mini" / "mini-point"
 REPLY = '{"points": [[500, 500]]}'
 TARGET_IDEAL = {16: 0.9, 64: 0.75, 256: 0.6}
@@ -72,8 +81,8 @@ def write_suite(root: Path, n: int) -> Path:
     return root
 
 
-def start_server(delay: float, lifetime: float) -> tuple[subprocess.Popen, str]:
-    proc = subprocess.Popen([sys.executable, str(SERVER), "--delay", str(delay), "--reply", REPLY,
+def start_server(kind: str, delay: float, lifetime: float) -> tuple[subprocess.Popen, str]:
+    proc = subprocess.Popen([sys.executable, str(SERVERS[kind]), "--delay", str(delay), "--reply", REPLY,
                              "--lifetime", str(lifetime)], stdout=subprocess.PIPE, text=True)
     line = proc.stdout.readline().strip() if proc.stdout else ""
     if not line.startswith("http://127.0.0.1:"):
@@ -141,34 +150,44 @@ def main() -> int:
     ap.add_argument("--samples", type=int, default=1000)
     ap.add_argument("--delay", type=float, default=0.2, help="server latency per request, seconds")
     ap.add_argument("--levels", default="16,64,256", help="requests in flight, comma-separated")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="timings per level of each loop, interleaved; the best of each is compared")
+    ap.add_argument("--server", choices=sorted(SERVERS), default="lean",
+                    help="the loopback server: lean (default) or the test fixture")
     args = ap.parse_args()
     levels = [int(x) for x in args.levels.split(",") if x.strip()]
-    if args.samples < 2 or args.delay <= 0 or not levels or min(levels) < 1:
-        print("need --samples >= 2, --delay > 0 and positive --levels", file=sys.stderr)
+    if args.samples < 2 or args.delay <= 0 or not levels or min(levels) < 1 or args.repeat < 1:
+        print("need --samples >= 2, --delay > 0, positive --levels and --repeat >= 1", file=sys.stderr)
         return 2
     # bounded: the server stops by itself even if this script is killed
-    budget = 120 + sum(3 * (math.ceil(args.samples / lv) * args.delay) + 30 for lv in levels)
+    budget = 120 + args.repeat * sum(3 * (math.ceil(args.samples / lv) * args.delay) + 30 for lv in levels)
     rows, missed = [], []
     with tempfile.TemporaryDirectory() as tmp:
         tmp_path = Path(tmp)
         suite = write_suite(tmp_path / "suite", args.samples)
         body = request_body(suite)
-        server, url = start_server(args.delay, budget)
+        server, url = start_server(args.server, args.delay, budget)
         try:
             # the fixed cost (start-up, suite loading, probe): the median of three one-sample runs
             cpu_one = statistics.median(
                 vabench_run(url, suite, tmp_path / f"one{k}", 1, 1, tmp_path / f"cache-one{k}")[1] for k in range(3))
             for level in levels:
                 ideal = math.ceil(args.samples / level) * args.delay
-                run_s, cpu, header = vabench_run(url, suite, tmp_path / f"run{level}", level, None, tmp_path / f"cache{level}")
+                runs, bares = [], []
+                for k in range(args.repeat):  # interleaved, each from a cold cache and a fresh folder
+                    runs.append(vabench_run(url, suite, tmp_path / f"run{level}-{k}", level, None,
+                                            tmp_path / f"cache{level}-{k}"))
+                    bares.append(asyncio.run(bare_loop(url, body, args.samples, level)))
+                run_s, bare_s = min(r[0] for r in runs), min(bares)
+                header = runs[0][2]
                 n = header["counts"]["ok"] + header["counts"]["parse_failures"] + header["counts"]["errors"]
-                bare_s = asyncio.run(bare_loop(url, body, args.samples, level))
-                cpu_ms = max(0.0, cpu - cpu_one) / max(1, n - 1) * 1000
+                cpu_ms = max(0.0, statistics.median(r[1] for r in runs) - cpu_one) / max(1, n - 1) * 1000
                 rows.append((level, ideal / run_s, ideal / bare_s, bare_s / run_s, cpu_ms, run_s, bare_s, ideal))
         finally:
             server.kill()
             server.wait(timeout=10)
-    print(f"{args.samples} samples, server latency {args.delay * 1000:.0f} ms, loopback, {os.cpu_count()} CPUs")
+    print(f"{args.samples} samples, server latency {args.delay * 1000:.0f} ms, loopback ({args.server} server), "
+          f"{os.cpu_count()} CPUs")
     print("in flight  run/ideal  bare/ideal  run/bare  run CPU/request   (run s, bare s, ideal s)")
     for level, run_f, bare_f, vs, cpu_ms, run_s, bare_s, ideal in rows:
         target = TARGET_IDEAL.get(level)
