@@ -4,7 +4,10 @@ Writes a synthetic suite of a few thousand items (point items with boxes, trace 
 ``vabench run --model oracle`` on it, and times, in the same process, a plain loop that loads
 the suite, asks the oracle, parses and scores every answer. Prints samples/s of both and the
 overhead of the runner's model-and-scoring phase over the loop (target, issue 15: at most
-10 %); exits 1 above it. Usage: python benchmarks/runner_overhead.py [N]
+10 %); exits 1 above it. ``--layers`` also adds the runner's steps to the loop one at a
+time, in this process (best of five each): building the record, writing its line to a
+``SampleLog``, and answering through the runner's `Session`, so the overhead can be read
+step by step. Usage: python benchmarks/runner_overhead.py [N] [--layers]
 """
 
 from __future__ import annotations
@@ -65,6 +68,68 @@ def reference_loop(folder: Path) -> tuple[float, float]:
     return loaded - t0, time.perf_counter() - loaded
 
 
+def layers(folder: Path, tmp: Path, repeat: int = 5) -> list[tuple[str, float]]:
+    """Seconds per sample of the loop, then with each of the runner's steps added (best of ``repeat``)."""
+    import asyncio
+
+    from vabench.adapters.baselines import OracleAdapter
+
+    from vabench import answers
+    from vabench.protocols import get_protocol
+    from vabench.runlog import SampleLog
+    from vabench.runner._score import score_record
+    from vabench.runner._session import Session
+    from vabench.scoring import score_sample
+    from vabench.suites import load_suite
+
+    samples = load_suite(str(folder)).samples
+    oracle, proto = OracleAdapter(), get_protocol("fsd-paper")
+
+    def loop() -> None:
+        for s in samples:
+            text, fmt = oracle.answer_text(s), oracle.output_format(s)
+            ans = answers.parse(text, syntax=fmt.syntax, convention=fmt.convention, width=s.width,
+                                height=s.height, task=s.task)
+            score_sample(s, ans, proto, raw=text)
+
+    def record() -> None:
+        for s in samples:
+            score_record(s, oracle.answer_text(s), proto, output_format=oracle.output_format(s), latency_s=0.0,
+                         usage=None, cached=False)
+
+    def logged() -> None:
+        log = SampleLog(tmp / "layers.jsonl")
+        for s in samples:
+            log.append_all([score_record(s, oracle.answer_text(s), proto, output_format=oracle.output_format(s),
+                                         latency_s=0.0, usage=None, cached=False)])
+        log.close()
+
+    class _NoBar:
+        def update(self, n: int) -> None: ...
+        def set_postfix_str(self, *args: object, **kwargs: object) -> None: ...
+
+    def session() -> None:
+        log = SampleLog(tmp / "layers-session.jsonl")
+        sess = Session(oracle, proto, log, {}, _NoBar())
+
+        async def go() -> None:
+            for s in samples:
+                await sess.answer([s])
+
+        asyncio.run(go())
+        log.close()
+
+    steps = [("loop: ask, parse, score", loop), ("+ build the record", record), ("+ write its line", logged),
+             ("+ the runner's session", session)]
+    best = {name: float("inf") for name, _ in steps}
+    for _ in range(repeat):  # interleaved, so a slow spell of the machine touches every step
+        for name, fn in steps:
+            t0 = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return [(name, best[name] / len(samples)) for name, _ in steps]
+
+
 def runner(folder: Path, out: Path, concurrency: int) -> tuple[float, float]:
     """(wall seconds of the whole command, duration_s of its model-and-scoring phase)."""
     t0 = time.perf_counter()
@@ -76,7 +141,9 @@ def runner(folder: Path, out: Path, concurrency: int) -> tuple[float, float]:
 
 
 def main() -> None:
-    n = int(sys.argv[1]) if len(sys.argv) > 1 else 3000
+    args = [a for a in sys.argv[1:] if a != "--layers"]
+    n = int(args[0]) if args else 3000
+    by_layer: list[tuple[str, float]] = []
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["VABENCH_CACHE_DIR"] = str(Path(tmp) / "cache")  # the suite cache's entries go with the folder
         folder = write_suite(Path(tmp) / "suite", n)
@@ -90,6 +157,8 @@ def main() -> None:
         runs = [runner(folder, Path(tmp) / "run", 4) for _ in range(3)]
         wall = min(r[0] for r in runs)
         phase = min(r[1] for r in runs)
+        if "--layers" in sys.argv[1:]:
+            by_layer = layers(folder, Path(tmp))
     print(f"samples: {n} (half point, half trace)")
     print(f"reference: load {load:.2f} s + ask/parse/score loop {loop:.2f} s")
     print(f"  loop only:             {loop:6.2f} s  {n / loop:8.0f} samples/s")
@@ -99,6 +168,11 @@ def main() -> None:
     print(f"whole command vs interpreter start ({startup:.2f} s) + load + loop ({full:.2f} s):")
     print(f"                         {wall:6.2f} s  {n / wall:8.0f} samples/s   overhead {100 * (wall / full - 1):+.1f} %"
           "  (the command also writes the log and computes bootstrap intervals)")
+    if by_layer:
+        print("the runner's steps added to the loop one at a time, in this process (best of 5):")
+        base = by_layer[0][1]
+        for name, per in by_layer:
+            print(f"  {name:28s} {per * 1e6:7.1f} µs/sample  ({(per - base) * 1e6:+6.1f})")
     overhead = phase / loop - 1
     print(f"target: the runner's phase adds at most 10 % over the loop: {100 * overhead:+.1f} % "
           f"{'ok' if overhead <= 0.10 else 'MISSED'}")
