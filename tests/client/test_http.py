@@ -98,6 +98,14 @@ def test_empty_content_is_returned_not_retried():
     assert text == "" and len(srv.requests) == 1
 
 
+def test_without_a_key_requests_carry_no_authorization_and_keep_the_session_headers():
+    with fake_openai_server.FakeOpenAIServer() as srv:
+        text, _ = _complete(ChatClient(srv.url, options=FAST, cache=False))
+    assert text == "ok"
+    assert [r.headers.get("authorization") for r in srv.requests] == [None]
+    assert srv.requests[0].headers.get("content-type") == "application/json"
+
+
 def test_api_key_sent_and_redacted(caplog):
     key = "sk-test-RECOGNISABLE-0123456789"
     with fake_openai_server.FakeOpenAIServer(

@@ -56,14 +56,20 @@ class _Retry(Exception):
         self.status = status
 
 
+def _is_mapping(value: Any) -> bool:
+    """``isinstance(value, Mapping)``, answered without the ABC check for a plain dict (what
+    a JSON body decodes to, several times per answer)."""
+    return type(value) is dict or isinstance(value, Mapping)
+
+
 def _message_text(data: Any) -> str:
     """The assistant text of a chat completion; raises ValueError when the body is not one."""
-    if not isinstance(data, Mapping) or not isinstance(data.get("choices"), list):
+    if not _is_mapping(data) or not isinstance(data.get("choices"), list):
         raise ValueError("the body has no 'choices' list")
     if not data["choices"]:
         return ""
-    message = data["choices"][0].get("message") if isinstance(data["choices"][0], Mapping) else None
-    if not isinstance(message, Mapping):
+    message = data["choices"][0].get("message") if _is_mapping(data["choices"][0]) else None
+    if not _is_mapping(message):
         raise ValueError("choices[0] has no 'message'")
     content = message.get("content")
     if content is None:
@@ -331,8 +337,9 @@ class ChatClient:
 
     async def _post_once(self, endpoint: Endpoint, body: bytes) -> tuple[str, Usage, Mapping[str, Any]]:
         try:
+            # no key: no per-request headers for aiohttp to merge with the session's
             resp = await self._client().request("POST", endpoint.route("/chat/completions"), body=body,
-                                                headers=self._auth())
+                                                headers=self._auth() or None)
         except TransportFailure as exc:
             raise _Retry(self._redact(exc.what)) from None
         status = resp.status
