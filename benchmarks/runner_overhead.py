@@ -46,25 +46,30 @@ def write_suite(root: Path, n: int) -> Path:
     return root
 
 
-def reference_loop(folder: Path) -> tuple[float, float]:
-    """(seconds to load the suite, seconds to ask the oracle, parse and score every sample)."""
-    from vabench.adapters.baselines import OracleAdapter
-
+def ask_parse_score(samples, oracle, proto) -> None:
+    """The plain loop: ask the oracle, parse and score every sample (what the runner is measured against)."""
     from vabench import answers
-    from vabench.protocols import get_protocol
     from vabench.scoring import score_sample
-    from vabench.suites import load_suite
 
-    t0 = time.perf_counter()
-    suite = load_suite(str(folder))
-    loaded = time.perf_counter()
-    oracle, proto = OracleAdapter(), get_protocol("fsd-paper")
-    for s in suite.samples:
+    for s in samples:
         text = oracle.answer_text(s)
         fmt = oracle.output_format(s)
         ans = answers.parse(text, syntax=fmt.syntax, convention=fmt.convention, width=s.width, height=s.height,
                             task=s.task)
         score_sample(s, ans, proto, raw=text)
+
+
+def reference_loop(folder: Path) -> tuple[float, float]:
+    """(seconds to load the suite, seconds to ask the oracle, parse and score every sample)."""
+    from vabench.adapters.baselines import OracleAdapter
+
+    from vabench.protocols import get_protocol
+    from vabench.suites import load_suite
+
+    t0 = time.perf_counter()
+    suite = load_suite(str(folder))
+    loaded = time.perf_counter()
+    ask_parse_score(suite.samples, OracleAdapter(), get_protocol("fsd-paper"))
     return loaded - t0, time.perf_counter() - loaded
 
 
@@ -74,34 +79,30 @@ def layers(folder: Path, tmp: Path, repeat: int = 5) -> list[tuple[str, float]]:
 
     from vabench.adapters.baselines import OracleAdapter
 
-    from vabench import answers
     from vabench.protocols import get_protocol
     from vabench.runlog import SampleLog
     from vabench.runner._score import score_record
     from vabench.runner._session import Session
-    from vabench.scoring import score_sample
     from vabench.suites import load_suite
 
     samples = load_suite(str(folder)).samples
     oracle, proto = OracleAdapter(), get_protocol("fsd-paper")
 
+    def scored(s):  # the record the runner builds for the oracle's answer
+        return score_record(s, oracle.answer_text(s), proto, output_format=oracle.output_format(s), latency_s=0.0,
+                            usage=None, cached=False)
+
     def loop() -> None:
-        for s in samples:
-            text, fmt = oracle.answer_text(s), oracle.output_format(s)
-            ans = answers.parse(text, syntax=fmt.syntax, convention=fmt.convention, width=s.width,
-                                height=s.height, task=s.task)
-            score_sample(s, ans, proto, raw=text)
+        ask_parse_score(samples, oracle, proto)
 
     def record() -> None:
         for s in samples:
-            score_record(s, oracle.answer_text(s), proto, output_format=oracle.output_format(s), latency_s=0.0,
-                         usage=None, cached=False)
+            scored(s)
 
     def logged() -> None:
         log = SampleLog(tmp / "layers.jsonl")
         for s in samples:
-            log.append_all([score_record(s, oracle.answer_text(s), proto, output_format=oracle.output_format(s),
-                                         latency_s=0.0, usage=None, cached=False)])
+            log.append_all([scored(s)])
         log.close()
 
     class _NoBar:
