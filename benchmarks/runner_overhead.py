@@ -1,10 +1,11 @@
 """How much the runner adds over merely loading, parsing and scoring the same samples.
 
 Writes a synthetic suite of a few thousand items (point items with boxes, trace items), runs
-``vabench run --model oracle`` on it, and times, in the same process, a plain loop that loads
-the suite, asks the oracle, parses and scores every answer. Prints samples/s of both and the
-overhead of the runner's model-and-scoring phase over the loop (target, issue 15: at most
-10 %); exits 1 above it. ``--layers`` also adds the runner's steps to the loop one at a
+``vabench run --model oracle`` on it, and times a plain loop that loads the suite, asks the
+oracle, parses and scores every answer. Each is run five times, alternately, each time in a new
+interpreter, and the best of each is compared: on a shared machine a single timing moves by a
+fifth or more between tries. Prints samples/s of both and the overhead of the runner's
+model-and-scoring phase over the loop (target, issue 15: at most 10 %); exits 1 above it. ``--layers`` also adds the runner's steps to the loop one at a
 time, in this process (best of five each): building the record, writing its line to a
 ``SampleLog``, and answering through the runner's `Session`, so the overhead can be read
 step by step. Usage: python benchmarks/runner_overhead.py [N] [--layers]
@@ -141,9 +142,21 @@ def runner(folder: Path, out: Path, concurrency: int) -> tuple[float, float]:
     return wall, json.loads((out / "run.json").read_text())["duration_s"]
 
 
+def reference(folder: Path) -> tuple[float, float]:
+    """`reference_loop` in a new interpreter, as the runner gets one: (load seconds, loop seconds)."""
+    out = subprocess.run([sys.executable, __file__, "--reference", str(folder)], check=True, capture_output=True,
+                         text=True).stdout
+    load, loop = json.loads(out)
+    return load, loop
+
+
 def main() -> None:
+    if sys.argv[1:2] == ["--reference"]:  # the reference loop's own process (see `reference`)
+        print(json.dumps(reference_loop(Path(sys.argv[2]))))
+        return
     args = [a for a in sys.argv[1:] if a != "--layers"]
     n = int(args[0]) if args else 3000
+    repeat = 5
     by_layer: list[tuple[str, float]] = []
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["VABENCH_CACHE_DIR"] = str(Path(tmp) / "cache")  # the suite cache's entries go with the folder
@@ -152,15 +165,17 @@ def main() -> None:
         subprocess.run([sys.executable, "-c", "import vabench.cli.run, vabench.runner, vabench.adapters.baselines"],
                        check=True)
         startup = time.perf_counter() - start
-        refs = [reference_loop(folder) for _ in range(3)]
+        refs, runs = [], []
+        for _ in range(repeat):  # interleaved, each in a new process: a slow spell of the machine touches both
+            refs.append(reference(folder))
+            runs.append(runner(folder, Path(tmp) / "run", 4))
         load, loop = min(r[0] for r in refs), min(r[1] for r in refs)
         ref = load + loop
-        runs = [runner(folder, Path(tmp) / "run", 4) for _ in range(3)]
         wall = min(r[0] for r in runs)
         phase = min(r[1] for r in runs)
         if "--layers" in sys.argv[1:]:
             by_layer = layers(folder, Path(tmp))
-    print(f"samples: {n} (half point, half trace)")
+    print(f"samples: {n} (half point, half trace); best of {repeat} runs of each, alternately, each in a new process")
     print(f"reference: load {load:.2f} s + ask/parse/score loop {loop:.2f} s")
     print(f"  loop only:             {loop:6.2f} s  {n / loop:8.0f} samples/s")
     print("vabench run, its model-and-scoring phase (duration_s) vs the loop:")

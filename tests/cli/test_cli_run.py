@@ -234,11 +234,12 @@ _NUMBERS = ("value", "ci_low", "ci_high")
 
 
 def _same_board_csv(made: Path, committed: Path) -> None:
-    """Byte for byte, except the executor's metres of models whose traces are float
-    computations (``exec_*`` rows): those may differ in the seventh significant digit between
-    CPUs (the executor's lifting and densifying go through NumPy's and OpenBLAS's SIMD kernels,
-    which round differently on AVX2 and AVX-512), and must agree to 1e-5 relative or a micrometre
-    (a success rate moves by a whole trial, far more)."""
+    """Byte for byte, except the last printed digit of numbers that float kernels compute: the
+    DINOv2 predictor's traces (PyTorch's CPU kernels) and the executor's metres (NumPy's and
+    OpenBLAS's) go through SIMD code that rounds differently on AVX2, AVX-512 and between CPU
+    models, so e.g. a trace RMSE interval's low end reads 93.4093 on one machine and 93.4094 on
+    another. Values and interval ends must agree to 1e-5 relative or a micrometre: a scoring change
+    moves an accuracy by a whole sample, far more; every other column must match exactly."""
     import csv
 
     if made.read_bytes() == committed.read_bytes():
@@ -246,9 +247,6 @@ def _same_board_csv(made: Path, committed: Path) -> None:
     got, want = (list(csv.DictReader(p.read_text(encoding="utf-8").splitlines())) for p in (made, committed))
     assert [list(r) for r in got[:1]] == [list(r) for r in want[:1]] and len(got) == len(want)
     for a, b in zip(got, want, strict=True):
-        if not a["column"].startswith("exec_"):
-            assert a == b
-            continue
         assert {k: v for k, v in a.items() if k not in _NUMBERS} == {k: v for k, v in b.items() if k not in _NUMBERS}
         for k in _NUMBERS:
             assert (a[k] == b[k] or float(a[k]) == pytest.approx(float(b[k]), rel=1e-5, abs=1e-6)), (a, b)

@@ -1,6 +1,7 @@
 """``samples.jsonl``: the append-only writer, the reader, and the torn-tail repair.
 
-Lines are appended and flushed one at a time; a torn last line (from a kill) is discarded by
+Lines are appended and flushed a call at a time (one line, or a few written together); a torn
+last line (from a kill) is discarded by
 readers and cut off before a resumed run appends. A sample may appear on several lines (an
 error, then its retry): readers take the LAST line per ``(suite, id)``.
 """
@@ -133,7 +134,7 @@ def dedupe(records: list[Record]) -> list[Record]:
 
 
 class SampleLog:
-    """Append-only writer of ``samples.jsonl``: one flush per line, an fsync at least every
+    """Append-only writer of ``samples.jsonl``: one flush per call, an fsync at least every
     ``fsync_every_s`` seconds (call :meth:`sync` from a timer) and on close."""
 
     def __init__(self, path: Path, *, fsync_every_s: float = 2.0) -> None:

@@ -4,8 +4,11 @@ answer (or failed request) becomes a run-log record.
 For an I/O-bound adapter (a model behind HTTP) the answers are read, scored and logged by one
 scorer thread, so the event loop only sends and receives: a slot that frees sends its next
 request at once instead of after the answer is scored, and no answer costs the loop a
-hand-off to a thread pool. Other adapters score inline, as their answers come from the loop's
-own CPU time anyway.
+hand-off to a thread pool. Other adapters score on the loop, as their answers come from the
+loop's own CPU time anyway: an answer that took `QUICK_S` or longer is scored and logged at
+once; quicker ones (a replay, a baseline, a cached answer) are scored and logged together, up to
+`BATCH` at a time and always before the event loop next waits on anything, so a fast model's
+run pays one write and one pass through the bookkeeping per batch rather than per answer.
 """
 
 from __future__ import annotations
@@ -49,6 +52,11 @@ def to_ask(record: Record | None) -> bool:
 #: Queued to the scorer thread: fsync the log now / no more answers will come.
 _SYNC, _STOP = object(), object()
 
+#: An answer computed on the event loop that took at least this long (seconds) is logged at once.
+QUICK_S = 0.002
+#: Quicker answers wait for at most this many others before they are logged together.
+BATCH = 32
+
 
 class Session:
     """One invocation's state while samples are answered.
@@ -67,6 +75,7 @@ class Session:
         self.error: BaseException | None = None  # what stopped the scorer thread
         self._queue: queue.SimpleQueue[Any] | None = queue.SimpleQueue() if adapter.io_bound else None
         self._thread: threading.Thread | None = None  # started with the first answer
+        self._pending: list[tuple[Sample, Prediction | BaseException, float]] = []  # quick answers not yet logged
 
     def record(self, sample: Sample, pred: Prediction | BaseException, latency: float) -> Record:
         timing: dict[str, Any] = {"latency_s": round(latency, 6)}
@@ -107,41 +116,88 @@ class Session:
             self.new += 1
 
     def finish(self, sample: Sample, pred: Prediction | BaseException, latency: float) -> None:
-        """Turn one answer into a logged record: queued to the scorer thread when there is one."""
+        """Turn one answer into a logged record: queued to the scorer thread when there is one;
+        otherwise scored and logged now if it took `QUICK_S` or longer, else with the quick
+        answers around it (see the module's docstring). Raises what stopped the logging of an
+        earlier answer (e.g. a full disk), so the run stops asking."""
+        self._hand_over([(sample, pred, latency)], latency)
+
+    def _hand_over(self, items: list[tuple[Sample, Prediction | BaseException, float]], latency: float) -> None:
+        """`finish` for the answers of one request (several for a `predict_batch`), which took ``latency``."""
+        if self.error is not None:
+            raise self.error
         if self._queue is not None:
-            if self.error is not None:
-                raise self.error  # the log cannot take it: stop asking
             if self._thread is None:
                 self._thread = threading.Thread(target=self._score_queued, name="vabench-scorer", daemon=True)
                 self._thread.start()
-            self._queue.put((sample, pred, latency))
-        else:
-            self._keep(self.record(sample, pred, latency))
+            for item in items:
+                self._queue.put(item)
+            return
+        waiting = bool(self._pending)
+        self._pending.extend(items)
+        if latency < QUICK_S and len(self._pending) < BATCH:
+            if waiting:
+                return
+            try:  # logged as soon as the loop is back in control, before it waits on anything
+                asyncio.get_running_loop().call_soon(self._log_pending)
+                return
+            except RuntimeError:  # called outside a running event loop: log it now
+                pass
+        self._log_pending()
+        if self.error is not None:
+            raise self.error
 
     def sync(self) -> None:
         """fsync the log, from the thread that writes it."""
         if self._thread is not None:
             self._queue.put(_SYNC)  # type: ignore[union-attr]
         else:
+            self._log_pending()
             self.log.sync()
 
     async def drain(self) -> None:
-        """Wait, without blocking the event loop, until every queued answer is logged; raises
-        what stopped the scorer thread."""
+        """Wait, without blocking the event loop, until every answer handed over is logged;
+        raises what stopped the logging."""
         if self._thread is not None and self._thread.is_alive():
             self._queue.put(_STOP)  # type: ignore[union-attr]
             await asyncio.to_thread(self._thread.join)
+        self._log_pending()
         if self.error is not None:
             raise self.error
 
     def close(self) -> None:
-        """Log every queued answer and stop the scorer thread (a no-op once drained); raises
-        what stopped it."""
+        """Log every answer handed over and stop the scorer thread (a no-op once drained); raises
+        what stopped the logging."""
         if self._thread is not None and self._thread.is_alive():
             self._queue.put(_STOP)  # type: ignore[union-attr]
             self._thread.join()
+        self._log_pending()
         if self.error is not None:
             raise self.error
+
+    def _log_pending(self) -> None:
+        """Score and log, in one write, the quick answers that wait (on the event loop's thread)."""
+        if self._pending:
+            items, self._pending = self._pending, []
+            self._log_answers(items)
+
+    def _log_answers(self, items: Sequence[tuple[Sample, Prediction | BaseException, float]]) -> None:
+        """Score ``items`` and log them in one write. The first failure is kept in `error`, to be
+        re-raised on the loop: what was scored before it is still logged, the answers after it
+        are dropped (a resume asks for them again), and so is every answer once `error` is set."""
+        if self.error is not None:
+            return
+        done: list[Record] = []
+        try:
+            for item in items:
+                try:
+                    done.append(self.record(*item))
+                except BaseException as exc:  # noqa: BLE001 - re-raised by finish/drain/close
+                    self.error = exc
+                    break
+            self._keep_all(done)
+        except BaseException as exc:  # noqa: BLE001 - the log failed: re-raised as above
+            self.error = exc
 
     def _score_queued(self) -> None:
         """The scorer thread: takes every answer queued so far, scores them, and logs them in one
@@ -150,31 +206,23 @@ class Session:
         assert self._queue is not None
         while True:
             batch = take_all(self._queue)
-            stop = any(item is _STOP for item in batch)  # whatever happens below, the thread then ends
-            done: list[Record] = []
-            try:
-                for item in batch:
-                    if item is _STOP:
-                        break
-                    if self.error is not None:
-                        continue  # stopped: what is left is asked again on resume
-                    if item is _SYNC:
-                        self._keep_all(done)
-                        done = []
-                        self.log.sync()
-                    else:
+            answers: list[Any] = []
+            for item in batch:
+                if item is _STOP:
+                    break
+                if item is _SYNC:
+                    self._log_answers(answers)
+                    answers = []
+                    if self.error is None:
                         try:
-                            done.append(self.record(*item))
-                        except BaseException as exc:  # noqa: BLE001 - re-raised on the loop by finish/drain/close
-                            self.error = exc  # what was scored before it is still logged below
-                self._keep_all(done)
-            except BaseException as exc:  # noqa: BLE001 - the log failed: re-raised on the loop as above
-                self.error = exc
-            if stop:
+                            self.log.sync()
+                        except BaseException as exc:  # noqa: BLE001 - re-raised on the loop
+                            self.error = exc
+                else:
+                    answers.append(item)
+            self._log_answers(answers)
+            if any(item is _STOP for item in batch):
                 return
-
-    def _keep(self, rec: Record) -> None:
-        self._keep_all([rec])
 
     def _keep_all(self, recs: list[Record]) -> None:
         """Log ``recs`` (one write), then count them as answered."""
@@ -205,5 +253,4 @@ class Session:
             if len(preds) != len(batch):
                 preds = [AdapterError(f"predict_batch returned {len(preds)} answers for {len(batch)} samples")] * len(batch)
         latency = time.perf_counter() - t0
-        for sample, pred in zip(batch, preds, strict=True):
-            self.finish(sample, pred, latency)
+        self._hand_over([(sample, pred, latency) for sample, pred in zip(batch, preds, strict=True)], latency)
