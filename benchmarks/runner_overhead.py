@@ -8,7 +8,7 @@ fifth or more between tries. Prints samples/s of both and the overhead of the ru
 model-and-scoring phase over the loop (target, issue 15: at most 10 %); exits 1 above it. ``--layers`` also adds the runner's steps to the loop one at a
 time, in this process (best of five each): building the record, writing its line to a
 ``SampleLog``, and answering through the runner's `Session`, so the overhead can be read
-step by step. Usage: python benchmarks/runner_overhead.py [N] [--layers]
+step by step. Usage: python benchmarks/runner_overhead.py [N] [--layers] [--repeat R (5)]
 """
 
 from __future__ import annotations
@@ -155,8 +155,12 @@ def main() -> None:
         print(json.dumps(reference_loop(Path(sys.argv[2]))))
         return
     args = [a for a in sys.argv[1:] if a != "--layers"]
-    n = int(args[0]) if args else 3000
     repeat = 5
+    if "--repeat" in args:
+        i = args.index("--repeat")
+        repeat = int(args[i + 1])
+        del args[i : i + 2]
+    n = int(args[0]) if args else 3000
     by_layer: list[tuple[str, float]] = []
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["VABENCH_CACHE_DIR"] = str(Path(tmp) / "cache")  # the suite cache's entries go with the folder
