@@ -5,7 +5,10 @@ Writes a synthetic suite of a few thousand items (point items with boxes, trace 
 oracle, parses and scores every answer. Each is run five times, alternately, each time in a new
 interpreter, and the best of each is compared: on a shared machine a single timing moves by a
 fifth or more between tries. Prints samples/s of both and the overhead of the runner's
-model-and-scoring phase over the loop (target, issue 15: at most 10 %); exits 1 above it. ``--layers`` also adds the runner's steps to the loop one at a
+model-and-scoring phase over the loop (target, issue 15: at most 10 %); exits 1 above it. For
+context it also times the loop that saves what it scored, one line per sample written with
+``json.dumps`` (id, raw text, parsed answer, metrics), as a user's own script would keep its
+results: informational, the target is against the bare loop. ``--layers`` also adds the runner's steps to the loop one at a
 time, in this process (best of five each): building the record, writing its line to a
 ``SampleLog``, and answering through the runner's `Session`, so the overhead can be read
 step by step. Usage: python benchmarks/runner_overhead.py [N] [--layers] [--repeat R (5)]
@@ -47,8 +50,9 @@ def write_suite(root: Path, n: int) -> Path:
     return root
 
 
-def ask_parse_score(samples, oracle, proto) -> None:
-    """The plain loop: ask the oracle, parse and score every sample (what the runner is measured against)."""
+def ask_parse_score(samples, oracle, proto, save=None) -> None:
+    """The plain loop: ask the oracle, parse and score every sample (what the runner is measured
+    against); with ``save`` (an open text file), also write one JSON line per sample."""
     from vabench import answers
     from vabench.scoring import score_sample
 
@@ -57,11 +61,14 @@ def ask_parse_score(samples, oracle, proto) -> None:
         fmt = oracle.output_format(s)
         ans = answers.parse(text, syntax=fmt.syntax, convention=fmt.convention, width=s.width, height=s.height,
                             task=s.task)
-        score_sample(s, ans, proto, raw=text)
+        scored = score_sample(s, ans, proto, raw=text)
+        if save is not None:
+            save.write(json.dumps({"id": s.id, "raw": text, "parsed": ans.to_json(), "metrics": scored.metrics}) + "\n")
 
 
-def reference_loop(folder: Path) -> tuple[float, float]:
-    """(seconds to load the suite, seconds to ask the oracle, parse and score every sample)."""
+def reference_loop(folder: Path, save: Path | None = None) -> tuple[float, float]:
+    """(seconds to load the suite, seconds to ask the oracle, parse and score every sample, and
+    write its line to ``save`` when given)."""
     from vabench.adapters.baselines import OracleAdapter
 
     from vabench.protocols import get_protocol
@@ -70,7 +77,11 @@ def reference_loop(folder: Path) -> tuple[float, float]:
     t0 = time.perf_counter()
     suite = load_suite(str(folder))
     loaded = time.perf_counter()
-    ask_parse_score(suite.samples, OracleAdapter(), get_protocol("fsd-paper"))
+    if save is None:
+        ask_parse_score(suite.samples, OracleAdapter(), get_protocol("fsd-paper"))
+    else:
+        with open(save, "w") as fh:
+            ask_parse_score(suite.samples, OracleAdapter(), get_protocol("fsd-paper"), fh)
     return loaded - t0, time.perf_counter() - loaded
 
 
@@ -142,17 +153,17 @@ def runner(folder: Path, out: Path, concurrency: int) -> tuple[float, float]:
     return wall, json.loads((out / "run.json").read_text())["duration_s"]
 
 
-def reference(folder: Path) -> tuple[float, float]:
+def reference(folder: Path, save: Path | None = None) -> tuple[float, float]:
     """`reference_loop` in a new interpreter, as the runner gets one: (load seconds, loop seconds)."""
-    out = subprocess.run([sys.executable, __file__, "--reference", str(folder)], check=True, capture_output=True,
-                         text=True).stdout
+    out = subprocess.run([sys.executable, __file__, "--reference", str(folder), *([str(save)] if save else [])],
+                         check=True, capture_output=True, text=True).stdout
     load, loop = json.loads(out)
     return load, loop
 
 
 def main() -> None:
     if sys.argv[1:2] == ["--reference"]:  # the reference loop's own process (see `reference`)
-        print(json.dumps(reference_loop(Path(sys.argv[2]))))
+        print(json.dumps(reference_loop(Path(sys.argv[2]), Path(sys.argv[3]) if len(sys.argv) > 3 else None)))
         return
     args = [a for a in sys.argv[1:] if a != "--layers"]
     repeat = 5
@@ -169,11 +180,13 @@ def main() -> None:
         subprocess.run([sys.executable, "-c", "import vabench.cli.run, vabench.runner, vabench.adapters.baselines"],
                        check=True)
         startup = time.perf_counter() - start
-        refs, runs = [], []
-        for _ in range(repeat):  # interleaved, each in a new process: a slow spell of the machine touches both
+        refs, saving, runs = [], [], []
+        for _ in range(repeat):  # interleaved, each in a new process: a slow spell of the machine touches all
             refs.append(reference(folder))
             runs.append(runner(folder, Path(tmp) / "run", 4))
+            saving.append(reference(folder, Path(tmp) / "saved.jsonl")[1])
         load, loop = min(r[0] for r in refs), min(r[1] for r in refs)
+        saved = min(saving)
         ref = load + loop
         wall = min(r[0] for r in runs)
         phase = min(r[1] for r in runs)
@@ -184,6 +197,8 @@ def main() -> None:
     print(f"  loop only:             {loop:6.2f} s  {n / loop:8.0f} samples/s")
     print("vabench run, its model-and-scoring phase (duration_s) vs the loop:")
     print(f"                         {phase:6.2f} s  {n / phase:8.0f} samples/s   overhead {100 * (phase / loop - 1):+.1f} %")
+    print(f"  for context, the loop saving a json.dumps line per sample: {saved:.2f} s ({100 * (saved / loop - 1):+.1f} % "
+          f"over the loop); the runner's phase over it: {100 * (phase / saved - 1):+.1f} %")
     full = startup + ref
     print(f"whole command vs interpreter start ({startup:.2f} s) + load + loop ({full:.2f} s):")
     print(f"                         {wall:6.2f} s  {n / wall:8.0f} samples/s   overhead {100 * (wall / full - 1):+.1f} %"
