@@ -1,4 +1,5 @@
-"""Pausing the cyclic garbage collector around loops that build many long-lived, acyclic objects."""
+"""Pausing the cyclic garbage collector around loops that build many long-lived, acyclic objects,
+and for a whole command line command that works through stored data."""
 
 from __future__ import annotations
 
@@ -6,7 +7,10 @@ import gc
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-__all__ = ["gc_frozen", "gc_paused"]
+__all__ = ["gc_frozen", "gc_off_for_command", "gc_paused"]
+
+#: True while `gc_off_for_command` holds the collector off: `gc_frozen` then collects again.
+_command_pause = False
 
 
 @contextmanager
@@ -30,13 +34,41 @@ def gc_frozen() -> Iterator[None]:
     """Leave every object that exists now out of the cyclic collector's scans until the block
     ends (`gc.freeze`): a run's loaded suites and the rest of the heap are long-lived, and the
     collections that a run's answers trigger would otherwise rescan them all. New objects are
-    collected as usual. Does nothing when the collector is off or something else froze objects
-    (their freeze is theirs to undo)."""
-    if not gc.isenabled() or gc.get_freeze_count():
+    collected as usual, also inside `gc_off_for_command` (requests to a server make reference
+    cycles: about nine per request, from asyncio and the HTTP client, which would pile up over a
+    long run), which it turns back on for the block. Does nothing when someone else turned the
+    collector off or froze objects (their choice, or their freeze, is theirs to undo)."""
+    if gc.get_freeze_count() or (not gc.isenabled() and not _command_pause):
         yield
         return
+    resume = not gc.isenabled()
+    if resume:
+        gc.enable()
     gc.freeze()
     try:
         yield
     finally:
         gc.unfreeze()
+        if resume:
+            gc.disable()
+
+
+@contextmanager
+def gc_off_for_command() -> Iterator[None]:
+    """Keep the cyclic collector off for one command of a short-lived ``vabench`` process that
+    works through stored data (re-scoring, resuming, reports): what such a command builds is
+    kept until it ends and forms almost no cycles (about a thousand objects, from start-up,
+    whatever the run's size), so the collector's passes over it are pure cost — a fifth of a
+    no-op resume or a re-score of 10,000 samples. The phases that send requests collect again
+    (`gc_frozen`). Nothing changes when the collector is already off."""
+    global _command_pause
+    if not gc.isenabled():
+        yield
+        return
+    gc.disable()
+    _command_pause = True
+    try:
+        yield
+    finally:
+        _command_pause = False
+        gc.enable()

@@ -8,8 +8,9 @@ import importlib
 import os
 import sys
 from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 
+from .._gc import gc_off_for_command
 from .._version import __version__
 from ..errors import EXIT_FAILED, EXIT_OK, EXIT_PARTIAL, EXIT_USAGE, UsageError, VabenchError
 
@@ -33,6 +34,11 @@ COMMANDS: dict[str, str] = {
     "execute": "execute",
     "sim": "sim",
 }
+
+#: Commands that work through stored data (a run's requests, and a judge's, collect again:
+#: `vabench._gc.gc_frozen`): they run with the cyclic garbage collector off
+#: (`vabench._gc.gc_off_for_command`). Those that train or simulate keep it on.
+COLLECTOR_OFF: frozenset[str] = frozenset({"run", "score", "execute", "validate", "leaderboard", "compare", "render"})
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -58,7 +64,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     _warn_missing_data_dir(args)
     try:
-        code = int(args._run(args) or 0)
+        with gc_off_for_command() if args.command in COLLECTOR_OFF else nullcontext():
+            code = int(args._run(args) or 0)
         sys.stdout.flush()  # a closed pipe shows here, inside the handler below, not at exit
         return code
     except VabenchError as exc:  # the one place errors become exit codes (see vabench.errors)

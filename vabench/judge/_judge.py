@@ -17,6 +17,7 @@ import numpy as np
 
 from vabench import metrics
 
+from .._gc import gc_frozen
 from ..render import judge_image
 from ..runlog import Run, load_run, now_iso, update_header, write_judge_rows
 from ._prompt import RUBRIC, JudgePrompt
@@ -216,7 +217,10 @@ def judge_run(
         replies = "a reply" if judge_spec.samples == 1 else f"{judge_spec.samples} replies"
         announce(f"judging {len(flat)} trace(s) of {', '.join(wanted)} with {judge_spec.model} ({replies} per trace, "
                  f"{judge_spec.concurrency} request(s) in flight)")
-    rows = asyncio.run(_judge_all(flat, adapter, judge_spec)) if flat else []
+    rows: list[dict[str, Any]] = []
+    if flat:
+        with gc_frozen():  # the requests make reference cycles: collected even inside a command that paused it
+            rows = asyncio.run(_judge_all(flat, adapter, judge_spec))
     usage = adapter.usage_totals() if callable(getattr(adapter, "usage_totals", None)) else None
     summary: dict[str, dict[str, Any]] = {}
     counts: dict[str, dict[str, int]] = {}

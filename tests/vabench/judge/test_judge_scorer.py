@@ -66,3 +66,23 @@ def test_the_command_line_helpers_say_where_they_moved():
 
     with pytest.raises(AttributeError, match=r"moved to the command line: vabench.cli.judge_options.add_judge_arguments"):
         vabench.judge.add_judge_arguments  # noqa: B018
+
+
+def test_the_judge_sends_its_requests_with_the_collector_on_inside_a_run_command(tmp_path, monkeypatch):
+    import gc
+
+    from vabench.judge import _judge
+
+    seen: list[bool] = []
+    judge_all = _judge._judge_all
+
+    async def spying(*args, **kwargs):
+        seen.append(gc.isenabled())
+        return await judge_all(*args, **kwargs)
+
+    monkeypatch.setattr(_judge, "_judge_all", spying)
+    with fake_server_module().FakeOpenAIServer(reply="Score: 8") as srv:
+        assert main(["run", "--model", "oracle", "--suite", "mini-trace", "--limit", "2", "--out",
+                     str(tmp_path / "run"), "--quiet", "--judge", "m", "--judge-arg", f"base_url={srv.url}"]) == 0
+    assert seen == [True], "the command holds the collector off; the judge's requests make cycles and collect"
+    assert gc.isenabled() and gc.get_freeze_count() == 0
