@@ -11,7 +11,11 @@ context it also times the loop that saves what it scored, one line per sample wr
 results: informational, the target is against the bare loop. ``--layers`` also adds the runner's steps to the loop one at a
 time, in this process (best of five each): building the record, writing its line to a
 ``SampleLog``, and answering through the runner's `Session`, so the overhead can be read
-step by step. Usage: python benchmarks/runner_overhead.py [N] [--layers] [--repeat R (5)]
+step by step. ``--instructions`` instead counts, under ``valgrind --tool=callgrind``, the
+instructions of the bare loop and of the same samples answered through the runner's `Session`
+(1,000 samples; each count less that of a process that only loads and warms up): a figure that
+does not move with a shared host's state, for telling changes of a few percent apart.
+Usage: python benchmarks/runner_overhead.py [N] [--layers] [--repeat R (5)] [--instructions]
 """
 
 from __future__ import annotations
@@ -143,6 +147,64 @@ def layers(folder: Path, tmp: Path, repeat: int = 5) -> list[tuple[str, float]]:
     return [(name, best[name] / len(samples)) for name, _ in steps]
 
 
+def _counted_step(folder: Path, step: str, log: Path) -> None:
+    """One step of `instructions`, in the process valgrind counts: load and warm up, then
+    ``step``: ``none``, ``loop`` (the bare loop) or ``session`` (through the runner's `Session`)."""
+    import asyncio
+
+    from vabench.adapters.baselines import OracleAdapter
+
+    from vabench.protocols import get_protocol
+    from vabench.runlog import SampleLog
+    from vabench.runner._session import Session
+    from vabench.suites import load_suite
+
+    samples = load_suite(str(folder)).samples
+    oracle, proto = OracleAdapter(), get_protocol("fsd-paper")
+    ask_parse_score(samples[:50], oracle, proto)  # every code path imported and warm in each step
+    asyncio.run(asyncio.sleep(0))  # and the event loop's start, which the session's step needs
+    if step == "loop":
+        ask_parse_score(samples, oracle, proto)
+    elif step == "session":
+        class _NoBar:
+            def update(self, n: int) -> None: ...
+            def set_postfix_str(self, *args: object, **kwargs: object) -> None: ...
+
+        sample_log = SampleLog(log)
+        session = Session(oracle, proto, sample_log, {}, _NoBar())
+
+        async def go() -> None:
+            for s in samples:
+                await session.answer([s])
+            session.close()
+
+        asyncio.run(go())
+        sample_log.close()
+
+
+def instructions(tmp: Path, n: int = 1000) -> dict[str, int]:
+    """Instructions (callgrind's ``Ir``) of each step of `_counted_step` on ``n`` samples."""
+    import re
+    import shutil
+
+    if shutil.which("valgrind") is None:
+        raise SystemExit("--instructions needs valgrind (Debian: apt-get install valgrind)")
+    folder = write_suite(tmp / "counted", n)
+    env = {**os.environ, "VABENCH_CACHE_DIR": str(tmp / "counted-cache")}
+    subprocess.run([sys.executable, __file__, "--counted", str(folder), "none", str(tmp / "warm.jsonl")],
+                   check=True, env=env)  # writes the suite-cache entry, so every counted step reads it
+    counts = {}
+    for step in ("none", "loop", "session"):
+        res = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={tmp / ('cg.' + step)}",
+                              sys.executable, __file__, "--counted", str(folder), step, str(tmp / f"{step}.jsonl")],
+                             env=env, capture_output=True, text=True, check=True)
+        found = re.search(r"Collected : (\d+)", res.stderr)
+        if found is None:
+            raise SystemExit(f"valgrind printed no instruction count:\n{res.stderr[-2000:]}")
+        counts[step] = int(found.group(1))
+    return counts
+
+
 def runner(folder: Path, out: Path, concurrency: int) -> tuple[float, float]:
     """(wall seconds of the whole command, duration_s of its model-and-scoring phase)."""
     t0 = time.perf_counter()
@@ -164,6 +226,18 @@ def reference(folder: Path, save: Path | None = None) -> tuple[float, float]:
 def main() -> None:
     if sys.argv[1:2] == ["--reference"]:  # the reference loop's own process (see `reference`)
         print(json.dumps(reference_loop(Path(sys.argv[2]), Path(sys.argv[3]) if len(sys.argv) > 3 else None)))
+        return
+    if sys.argv[1:2] == ["--counted"]:  # one step counted by valgrind (see `instructions`)
+        _counted_step(Path(sys.argv[2]), sys.argv[3], Path(sys.argv[4]))
+        return
+    if "--instructions" in sys.argv[1:]:
+        with tempfile.TemporaryDirectory() as tmp:
+            c = instructions(Path(tmp))
+        loop, session = c["loop"] - c["none"], c["session"] - c["none"]
+        print("instructions under callgrind, 1,000 samples (half point, half trace), less a load-and-warm-up process:")
+        print(f"  bare loop        {loop / 1e9:7.3f} G   ({loop / 1000 / 1e3:.0f} k per sample)")
+        print(f"  runner session   {session / 1e9:7.3f} G   ({session / 1000 / 1e3:.0f} k per sample)   "
+              f"{100 * (session / loop - 1):+.1f} % over the loop (informational)")
         return
     args = [a for a in sys.argv[1:] if a != "--layers"]
     repeat = 5
