@@ -20,6 +20,7 @@ Usage: python benchmarks/runner_overhead.py [N] [--layers] [--repeat R (5)] [--i
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import subprocess
@@ -81,24 +82,46 @@ def reference_loop(folder: Path, save: Path | None = None) -> tuple[float, float
     t0 = time.perf_counter()
     suite = load_suite(str(folder))
     loaded = time.perf_counter()
-    if save is None:
-        ask_parse_score(suite.samples, OracleAdapter(), get_protocol("fsd-paper"))
-    else:
-        with open(save, "w") as fh:
-            ask_parse_score(suite.samples, OracleAdapter(), get_protocol("fsd-paper"), fh)
+    with open(save, "w") if save is not None else contextlib.nullcontext() as fh:
+        ask_parse_score(suite.samples, OracleAdapter(), get_protocol("fsd-paper"), fh)
     return loaded - t0, time.perf_counter() - loaded
+
+
+class _NoBar:
+    """The progress bar a `Session` is given, doing nothing."""
+
+    def update(self, n: int) -> None: ...
+    def set_postfix_str(self, *args: object, **kwargs: object) -> None: ...
+
+
+def through_session(samples, oracle, proto, log: Path) -> None:
+    """Answer ``samples`` through the runner's `Session`, logging to ``log``, every answer
+    written before it returns (what `vabench run` does for the oracle, less the set-up)."""
+    import asyncio
+
+    from vabench.runlog import SampleLog
+    from vabench.runner._session import Session
+
+    sample_log = SampleLog(log)
+    session = Session(oracle, proto, sample_log, {}, _NoBar())
+
+    async def go() -> None:
+        for s in samples:
+            await session.answer([s])
+        session.close()
+
+    asyncio.run(go())
+    sample_log.close()
 
 
 def layers(folder: Path, tmp: Path, repeat: int = 5) -> list[tuple[str, float]]:
     """Seconds per sample of the loop, then with each of the runner's steps added (best of ``repeat``)."""
-    import asyncio
 
     from vabench.adapters.baselines import OracleAdapter
 
     from vabench.protocols import get_protocol
     from vabench.runlog import SampleLog
     from vabench.runner._score import score_record
-    from vabench.runner._session import Session
     from vabench.suites import load_suite
 
     samples = load_suite(str(folder)).samples
@@ -121,20 +144,8 @@ def layers(folder: Path, tmp: Path, repeat: int = 5) -> list[tuple[str, float]]:
             log.append_all([scored(s)])
         log.close()
 
-    class _NoBar:
-        def update(self, n: int) -> None: ...
-        def set_postfix_str(self, *args: object, **kwargs: object) -> None: ...
-
     def session() -> None:
-        log = SampleLog(tmp / "layers-session.jsonl")
-        sess = Session(oracle, proto, log, {}, _NoBar())
-
-        async def go() -> None:
-            for s in samples:
-                await sess.answer([s])
-
-        asyncio.run(go())
-        log.close()
+        through_session(samples, oracle, proto, tmp / "layers-session.jsonl")
 
     steps = [("loop: ask, parse, score", loop), ("+ build the record", record), ("+ write its line", logged),
              ("+ the runner's session", session)]
@@ -150,36 +161,20 @@ def layers(folder: Path, tmp: Path, repeat: int = 5) -> list[tuple[str, float]]:
 def _counted_step(folder: Path, step: str, log: Path) -> None:
     """One step of `instructions`, in the process valgrind counts: load and warm up, then
     ``step``: ``none``, ``loop`` (the bare loop) or ``session`` (through the runner's `Session`)."""
-    import asyncio
-
     from vabench.adapters.baselines import OracleAdapter
 
     from vabench.protocols import get_protocol
-    from vabench.runlog import SampleLog
-    from vabench.runner._session import Session
     from vabench.suites import load_suite
 
     samples = load_suite(str(folder)).samples
     oracle, proto = OracleAdapter(), get_protocol("fsd-paper")
-    ask_parse_score(samples[:50], oracle, proto)  # every code path imported and warm in each step
-    asyncio.run(asyncio.sleep(0))  # and the event loop's start, which the session's step needs
+    # every module imported and every code path warm, the same in each step
+    ask_parse_score(samples[:50], oracle, proto)
+    through_session(samples[:50], oracle, proto, log.with_name(log.stem + "-warm.jsonl"))
     if step == "loop":
         ask_parse_score(samples, oracle, proto)
     elif step == "session":
-        class _NoBar:
-            def update(self, n: int) -> None: ...
-            def set_postfix_str(self, *args: object, **kwargs: object) -> None: ...
-
-        sample_log = SampleLog(log)
-        session = Session(oracle, proto, sample_log, {}, _NoBar())
-
-        async def go() -> None:
-            for s in samples:
-                await session.answer([s])
-            session.close()
-
-        asyncio.run(go())
-        sample_log.close()
+        through_session(samples, oracle, proto, log)
 
 
 def instructions(tmp: Path, n: int = 1000) -> dict[str, int]:
