@@ -160,7 +160,8 @@ def layers(folder: Path, tmp: Path, repeat: int = 5) -> list[tuple[str, float]]:
 
 def _counted_step(folder: Path, step: str, log: Path) -> None:
     """One step of `instructions`, in the process valgrind counts: load and warm up, then
-    ``step``: ``none``, ``loop`` (the bare loop) or ``session`` (through the runner's `Session`)."""
+    ``step``: ``none``, ``loop`` (the bare loop), ``saving`` (the loop that saves a line per
+    sample) or ``session`` (through the runner's `Session`)."""
     from vabench.adapters.baselines import OracleAdapter
 
     from vabench.protocols import get_protocol
@@ -171,10 +172,17 @@ def _counted_step(folder: Path, step: str, log: Path) -> None:
     # every module imported and every code path warm, the same in each step
     ask_parse_score(samples[:50], oracle, proto)
     through_session(samples[:50], oracle, proto, log.with_name(log.stem + "-warm.jsonl"))
-    if step == "loop":
-        ask_parse_score(samples, oracle, proto)
-    elif step == "session":
-        through_session(samples, oracle, proto, log)
+
+    def counted() -> None:
+        if step == "loop":
+            ask_parse_score(samples, oracle, proto)
+        elif step == "saving":
+            with open(log, "w") as fh:
+                ask_parse_score(samples, oracle, proto, fh)
+        elif step == "session":
+            through_session(samples, oracle, proto, log)
+
+    eval("counted()", {"counted": counted})  # what `instructions` counts: the calls inside eval()
 
 
 def instructions(tmp: Path, n: int = 1000) -> dict[str, int]:
@@ -185,12 +193,14 @@ def instructions(tmp: Path, n: int = 1000) -> dict[str, int]:
     if shutil.which("valgrind") is None:
         raise SystemExit("--instructions needs valgrind (Debian: apt-get install valgrind)")
     folder = write_suite(tmp / "counted", n)
-    env = {**os.environ, "VABENCH_CACHE_DIR": str(tmp / "counted-cache")}
+    # a fixed hash seed: string hashing (so set and dict probing) the same in every counted process
+    env = {**os.environ, "VABENCH_CACHE_DIR": str(tmp / "counted-cache"), "PYTHONHASHSEED": "0"}
     subprocess.run([sys.executable, __file__, "--counted", str(folder), "none", str(tmp / "warm.jsonl")],
                    check=True, env=env)  # writes the suite-cache entry, so every counted step reads it
     counts = {}
-    for step in ("none", "loop", "session"):
-        res = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={tmp / ('cg.' + step)}",
+    for step in ("none", "loop", "saving", "session"):
+        res = subprocess.run(["valgrind", "--tool=callgrind", "--collect-atstart=no", "--toggle-collect=builtin_eval",
+                              f"--callgrind-out-file={tmp / ('cg.' + step)}",
                               sys.executable, __file__, "--counted", str(folder), step, str(tmp / f"{step}.jsonl")],
                              env=env, capture_output=True, text=True, check=True)
         found = re.search(r"Collected : (\d+)", res.stderr)
@@ -228,9 +238,11 @@ def main() -> None:
     if "--instructions" in sys.argv[1:]:
         with tempfile.TemporaryDirectory() as tmp:
             c = instructions(Path(tmp))
-        loop, session = c["loop"] - c["none"], c["session"] - c["none"]
+        loop, saving, session = (c[k] - c["none"] for k in ("loop", "saving", "session"))
         print("instructions under callgrind, 1,000 samples (half point, half trace), less a load-and-warm-up process:")
         print(f"  bare loop        {loop / 1e9:7.3f} G   ({loop / 1000 / 1e3:.0f} k per sample)")
+        print(f"  saving loop      {saving / 1e9:7.3f} G   ({saving / 1000 / 1e3:.0f} k per sample)   "
+              f"{100 * (saving / loop - 1):+.1f} % over the loop")
         print(f"  runner session   {session / 1e9:7.3f} G   ({session / 1000 / 1e3:.0f} k per sample)   "
               f"{100 * (session / loop - 1):+.1f} % over the loop (informational)")
         return

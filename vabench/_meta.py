@@ -122,10 +122,14 @@ class Meta(MutableMapping[str, Any]):
         return self._unpack()[key] if layout.packed[i] else values[i]
 
     def get(self, key: str, default: Any = None) -> Any:
-        try:
-            return self[key]
-        except KeyError:
+        state = self._state
+        if state is None:
+            return self._dict.get(key, default)  # type: ignore[union-attr]
+        layout, values, _ = state
+        i = layout.index.get(key)
+        if i is None:  # absent: answered without raising (most samples lack most keys)
             return default
+        return self._unpack()[key] if layout.packed[i] else values[i]
 
     def __contains__(self, key: object) -> bool:
         state = self._state

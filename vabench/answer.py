@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -27,9 +28,9 @@ _ROUNDS_SAFELY = 1e300
 def _rounded(arr: np.ndarray) -> list[Any]:
     """``arr`` rounded to 3 decimals as nested lists; values too large to round (and NaN,
     infinities) are kept as they are."""
-    flat = arr.ravel().tolist()
-    # max() is NaN or at least every other value (min() likewise), so a NaN takes the slow path
-    if not flat or (max(flat) < _ROUNDS_SAFELY and min(flat) > -_ROUNDS_SAFELY):  # the common case
+    # the Euclidean norm is at least every magnitude (NaN with a NaN, infinite with an infinity),
+    # and one C call over the values: below the bound no value can overflow (the common case)
+    if math.hypot(*arr.ravel().tolist()) < _ROUNDS_SAFELY:
         return arr.round(3).tolist()
     with np.errstate(over="ignore", invalid="ignore"):  # rounding 1e306 overflows
         rounded = arr.round(3)
@@ -73,10 +74,12 @@ class Answer:
         out: dict[str, Any] = {"status": self.status}
         if self.reason:
             out["reason"] = self.reason
-        for key in ("points", "box", "trace"):
-            val = getattr(self, key)
-            if val is not None:
-                out[key] = _rounded(val)
+        if self.points is not None:
+            out["points"] = _rounded(self.points)
+        if self.box is not None:
+            out["box"] = _rounded(self.box)
+        if self.trace is not None:
+            out["trace"] = _rounded(self.trace)
         if self.choice is not None:
             out["choice"] = self.choice
         return out

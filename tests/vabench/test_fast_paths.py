@@ -103,6 +103,50 @@ def test_a_built_record_is_the_constructed_one():
         Record.build({**fields, "colour": "red"})
 
 
+FIELD_ORDER = ["suite", "id", "task", "status", "reason", "raw", "format", "parsed", "metrics", "counted", "group",
+               "subtask", "latency_s", "usage", "cached"]
+
+
+def _field_by_field(rec: Record) -> dict:
+    """What `Record.to_json` wrote before its fast path: each field read in turn, then ``extra``."""
+    return {**{k: getattr(rec, k) for k in FIELD_ORDER}, **rec.extra}
+
+
+def test_every_way_of_making_a_record_writes_its_fields_in_the_declared_order():
+    fields = {"suite": "s", "id": "1", "task": "point", "status": "ok", "raw": "(1, 2)",
+              "parsed": {"status": "ok", "points": [[1.0, 2.0]]}, "metrics": {"accuracy": 100.0}, "latency_s": 0.5}
+    made = Record(**fields, extra={"request": {"prompt": "p"}})
+    full = {k: getattr(made, k) for k in FIELD_ORDER} | {"extra": made.extra}
+    shuffled = dict(reversed(list(full.items())))
+    records = {
+        "constructor": made,
+        "build, some fields": Record.build({**fields, "extra": made.extra}),
+        "build, every field shuffled": Record.build(shuffled),
+        "from_fields": Record.from_fields(dict(full)),
+        "from_json": Record.from_json(dict(reversed(list(made.to_json().items())))),
+        "replace": made.replace(reason=""),
+        "summary_only": made.summary_only(),
+    }
+    for how, rec in records.items():
+        out = rec.to_json()
+        assert list(out) == [*FIELD_ORDER, "request"], how
+        assert out == _field_by_field(rec), how
+    assert all(rec == made for how, rec in records.items() if how != "summary_only")
+
+
+def test_a_record_carrying_more_than_its_fields_writes_its_fields_only():
+    rec = Record("s", "1", "trace", "ok", metrics={"mae": 1.0}, extra={"stage": "x"})
+    object.__setattr__(rec, "note", "not a field")  # e.g. a subclass's own attribute
+    assert rec.to_json() == _field_by_field(rec) and "note" not in rec.to_json()
+    empty = Record("s", "2", "trace", "ok")
+    assert "extra" not in empty.to_json() and empty.to_json() == _field_by_field(empty)
+
+
+def test_from_fields_wants_every_field():
+    with pytest.raises(TypeError, match="all 16 fields"):
+        Record.from_fields({"suite": "s", "id": "1", "task": "trace", "status": "ok"})
+
+
 def test_the_summary_copy_drops_the_answer_only():
     rec = Record("s", "1", "point", "ok", raw="(1, 2)", format={"syntax": "tuples", "convention": "pixel"},
                  parsed={"status": "ok", "points": [[1.0, 2.0]]}, metrics={"accuracy": 100.0}, usage={"tokens": 3},

@@ -38,12 +38,14 @@ def test_flat_reads_leave_the_nested_values_packed():
     assert not meta.unpacked
     assert (meta["category"], meta.get("subtask"), meta["lift"], meta["detour"]) == ("trace", "right_of", 0.2, True)
     assert meta.get("note", "x") is None and meta.get("question_id") is None and "question_id" not in meta
+    assert meta.get("question_id", 7) == 7
     assert "objects" in meta and len(meta) == len(SCENE)
     assert meta.has_value("objects") and meta.has_value("lift")
     assert not meta.has_value("note") and not meta.has_value("question_id")
     assert not meta.unpacked
     assert meta["objects"][0]["box"] == [375.0, 142.0, 488.0, 195.0]
     assert meta.unpacked and pickle.loads(pickle.dumps(meta)) == SCENE
+    assert meta.get("question_id", 7) == 7 and meta.get("subtask", 7) == "right_of"
 
 
 def test_a_nested_value_is_the_same_object_on_each_read_and_changes_to_it_stay():

@@ -57,15 +57,20 @@ class Record:
         return Answer.from_json(self.parsed) if self.parsed is not None else None
 
     def to_json(self) -> dict[str, Any]:
-        out: dict[str, Any] = {k: getattr(self, k) for k in _FIELDS}
-        out.update(self.extra)
+        out: dict[str, Any] = self.__dict__.copy()  # every field, in the order declared (see `_filled`)
+        if len(out) == _N_FIELDS:
+            del out["extra"]
+        else:  # a subclass's own attributes: the fields one by one
+            out = {k: getattr(self, k) for k in _FIELDS}
+        if self.extra:
+            out.update(self.extra)
         return out
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> Record:
         # run once per line when a log is read back: the checks go field by field, and the
         # instance is filled in one step (what the frozen dataclass's __init__ would store)
-        values = dict(_DEFAULTS)
+        values = dict(_TEMPLATE)
         extra = {}
         for k, v in data.items():
             if k in _FIELD_SET:
@@ -105,7 +110,8 @@ class Record:
     @classmethod
     def _filled(cls, values: Mapping[str, Any]) -> Record:
         """An instance holding ``values``, every field present (what the frozen dataclass's
-        __init__ would store), without its field-by-field set-up."""
+        __init__ would store), without its field-by-field set-up. ``values`` holds the fields in
+        the order they are declared, as ``__init__`` stores them, so `to_json` can copy them."""
         rec = object.__new__(cls)
         rec.__dict__.update(values)
         return rec
@@ -115,9 +121,20 @@ class Record:
         """``Record(**values)`` without the frozen dataclass's field-by-field set-up: for the
         runner, which builds one per answer (the fields are trusted, as the constructor's are)."""
         keys = values.keys()
+        if keys == _BUILD_FIELDS:  # every field given (the runner's records)
+            return cls._filled({**_TEMPLATE, **values})
         if not (_REQUIRED_SET <= keys <= _BUILD_FIELDS):
             raise TypeError(f"a record needs {', '.join(_REQUIRED)} and takes only its fields; got {', '.join(keys)}")
-        return cls._filled({**_DEFAULTS, "metrics": {}, "extra": {}, **values})
+        return cls._filled({**_TEMPLATE, "metrics": {}, "extra": {}, **values})
+
+    @classmethod
+    def from_fields(cls, values: Mapping[str, Any]) -> Record:
+        """A record of ``values``: every field, in the order declared, taken as it is (unlike
+        `build`, only their number is checked, and nothing is filled in). For the runner's
+        scoring, which makes one such mapping per answer."""
+        if len(values) != _N_FIELDS:
+            raise TypeError(f"from_fields needs all {_N_FIELDS} fields of a record, got {len(values)}: use build")
+        return cls._filled(values)
 
     def summary_only(self) -> Record:
         """This record without the model's answer (``raw``, ``format``, ``parsed``, ``usage``):
@@ -135,7 +152,10 @@ _FIELD_SET = frozenset(_FIELDS)
 _REQUIRED = ("suite", "id", "task", "status")
 _REQUIRED_SET = frozenset(_REQUIRED)
 _BUILD_FIELDS = _FIELD_SET | {"extra"}
-#: What `Record.from_json` stores for a field a line leaves out (as the dataclass defaults say).
-_DEFAULTS: dict[str, Any] = {f.name: f.default for f in fields(Record) if f.name in _FIELD_SET and f.default is not MISSING}
-_DEFAULTS["metrics"] = None
+#: Every field in the order declared (``extra`` last), each holding what `Record.from_json` stores
+#: when a line leaves it out (the dataclass's default; None for a required one, until filled in).
+_TEMPLATE: dict[str, Any] = {f.name: None if f.default is MISSING else f.default for f in fields(Record)}
+_TEMPLATE["metrics"] = None
+_TEMPLATE["extra"] = None
+_N_FIELDS = len(_TEMPLATE)
 _ANSWER_LESS = {"raw": None, "format": None, "parsed": None, "usage": None}

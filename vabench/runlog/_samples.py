@@ -151,7 +151,9 @@ class SampleLog:
 
     def append_all(self, records: list[Record]) -> None:
         """Write ``records``, one line each, in one flushed write."""
-        self._fh.write(b"".join([line_bytes(r.to_json()) + b"\n" for r in records]))
+        if not records:
+            return
+        self._fh.write(b"\n".join([line_bytes(r.to_json()) for r in records]) + b"\n")
         self._flushed()
 
     def _flushed(self) -> None:

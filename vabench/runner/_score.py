@@ -54,13 +54,17 @@ def score_record(
     raw: str | None = None,
     box_sampling: str | None = None,
     reraise: tuple[type[Exception], ...] = (),
-    **fields: Any,
+    latency_s: float | None = None,
+    usage: dict[str, Any] | None = None,
+    cached: bool = False,
+    extra: Mapping[str, Any] | None = None,
 ) -> Record:
     """Score a model answer into a record with `vabench.scoring.score_sample`; a crash while
     reading or scoring it (a corrupt mask, a bad GT, a parser bug) is a `scoring_failure`,
     never the end of the run and never a reason to ask the model again — except the exception
-    types in ``reraise``, which concern the whole run rather than this sample."""
-    extra = fields.pop("extra", None) or {}
+    types in ``reraise``, which concern the whole run rather than this sample. ``latency_s``,
+    ``usage``, ``cached`` and ``extra`` are the request's, kept as they are on the record."""
+    extra = extra or {}
     if "stage" in extra:
         extra = {k: v for k, v in extra.items() if k != "stage"}
     try:
@@ -73,14 +77,17 @@ def score_record(
         fmt = format_json(output_format) if isinstance(output_format, OutputFormat) else output_format
         return scoring_failure(sample, f"scoring failed: {type(exc).__name__}: {exc}", raw=text,
                                format=dict(fmt) if fmt else None,
-                               parsed=answer.to_json() if answer is not None else None, extra=extra, **fields)
+                               parsed=answer.to_json() if answer is not None else None, extra=extra,
+                               latency_s=latency_s, usage=usage, cached=cached)
     assert result.answer is not None  # score_sample always returns what it scored
-    values = {**_base(sample), "status": result.status, "reason": result.reason, "raw": result.raw,
-              "format": result.format, "parsed": result.answer.to_json(), "metrics": result.metrics,
-              "counted": result.counted, **fields}
-    if extra:
-        values["extra"] = dict(extra)
-    return Record.build(values)
+    sub = sample.meta.get("subtask")
+    # every field, in the order Record declares them
+    values = {"suite": sample.suite, "id": sample.id, "task": sample.task, "status": result.status,
+              "reason": result.reason, "raw": result.raw, "format": result.format,
+              "parsed": result.answer.to_json(), "metrics": result.metrics, "counted": result.counted,
+              "group": sample.group, "subtask": None if sub is None else str(sub), "latency_s": latency_s,
+              "usage": usage, "cached": cached, "extra": dict(extra)}
+    return Record.from_fields(values)
 
 
 def _stored(prediction: str | Answer | Prediction, raw: str | None) -> tuple[str | None, Answer | None]:

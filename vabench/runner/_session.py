@@ -78,24 +78,27 @@ class Session:
         self._pending: list[tuple[Sample, Prediction | BaseException, float]] = []  # quick answers not yet logged
 
     def record(self, sample: Sample, pred: Prediction | BaseException, latency: float) -> Record:
-        timing: dict[str, Any] = {"latency_s": round(latency, 6)}
+        latency_s = round(latency, 6)
         if isinstance(pred, BaseException):
             extra = {"retryable": pred.retryable} if isinstance(pred, AdapterError) else {}
             msg = str(pred) if isinstance(pred, AdapterError) else f"{type(pred).__name__}: {pred}"
-            return error_record(sample, msg, extra=extra, **timing)
-        fields = {**timing, "usage": dict(pred.usage) if pred.usage else None, "cached": bool(pred.cached)}
-        if pred.request:
-            fields["extra"] = {"request": jsonable(dict(pred.request))}
-        if pred.answer is None and pred.text is None:
-            return error_record(sample, "the adapter returned neither text nor an answer", **fields)
-        fmt = None
+            return error_record(sample, msg, extra=extra, latency_s=latency_s)
+        usage = dict(pred.usage) if pred.usage else None
+        extra = {"request": jsonable(dict(pred.request))} if pred.request else None
         if pred.answer is None:
+            if pred.text is None:
+                return error_record(sample, "the adapter returned neither text nor an answer", latency_s=latency_s,
+                                    usage=usage, cached=bool(pred.cached), extra=extra or {})
             try:
                 fmt = self.adapter.output_format(sample)
             except Exception as exc:  # the answer is here: keep it, score it again on resume
                 return scoring_failure(sample, f"scoring failed: the adapter's output_format raised "
-                                               f"{type(exc).__name__}: {exc}", raw=pred.text, **fields)
-        return score_record(sample, pred, self.protocol, output_format=fmt, box_sampling=self.box_sampling, **fields)
+                                               f"{type(exc).__name__}: {exc}", raw=pred.text, latency_s=latency_s,
+                                       usage=usage, cached=bool(pred.cached), extra=extra)
+        else:
+            fmt = None
+        return score_record(sample, pred, self.protocol, output_format=fmt, box_sampling=self.box_sampling,
+                            latency_s=latency_s, usage=usage, cached=bool(pred.cached), extra=extra)
 
     def rescore_failures(self, samples: Sequence[Sample]) -> None:
         """Score again, from the stored answer, each of ``samples`` whose reading or scoring crashed
@@ -229,12 +232,15 @@ class Session:
         if not recs:
             return
         self.log.append_all(recs)
+        records, failures = self.records, self.failures
         for rec in recs:
-            self.records[rec.key] = rec.summary_only()
-            self.new += 1
+            records[rec.suite, rec.id] = rec.summary_only()
             if rec.status != "ok":
-                self.failures += 1
-                self.bar.set_postfix_str(f"failures={self.failures}", refresh=False)
+                failures += 1
+        self.new += len(recs)
+        if failures != self.failures:
+            self.failures = failures
+            self.bar.set_postfix_str(f"failures={failures}", refresh=False)
         self.bar.update(len(recs))
 
     async def answer(self, batch: list[Sample]) -> None:
@@ -253,4 +259,7 @@ class Session:
             if len(preds) != len(batch):
                 preds = [AdapterError(f"predict_batch returned {len(preds)} answers for {len(batch)} samples")] * len(batch)
         latency = time.perf_counter() - t0
-        self._hand_over([(sample, pred, latency) for sample, pred in zip(batch, preds, strict=True)], latency)
+        if len(preds) == 1:
+            self._hand_over([(batch[0], preds[0], latency)], latency)
+        else:
+            self._hand_over([(sample, pred, latency) for sample, pred in zip(batch, preds, strict=True)], latency)
