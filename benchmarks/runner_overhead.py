@@ -12,9 +12,12 @@ results: informational, the target is against the bare loop. ``--layers`` also a
 time, in this process (best of five each): building the record, writing its line to a
 ``SampleLog``, and answering through the runner's `Session`, so the overhead can be read
 step by step. ``--instructions`` instead counts, under ``valgrind --tool=callgrind``, the
-instructions of the bare loop and of the same samples answered through the runner's `Session`
-(1,000 samples; each count less that of a process that only loads and warms up): a figure that
-does not move with a shared host's state, for telling changes of a few percent apart.
+instructions of the bare loop, of the saving loop and of the same samples answered through the
+runner's `Session` (1,000 samples, each step in its own process after the same loading and
+warm-up; only the step itself is counted, run under ``eval`` with callgrind collecting inside
+``builtin_eval`` alone, and with a fixed hash seed): a figure that does not move with a shared
+host's state (two invocations agree to a thousand instructions per sample), for telling
+changes of a few percent apart.
 Usage: python benchmarks/runner_overhead.py [N] [--layers] [--repeat R (5)] [--instructions]
 """
 
@@ -239,7 +242,7 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             c = instructions(Path(tmp))
         loop, saving, session = (c[k] - c["none"] for k in ("loop", "saving", "session"))
-        print("instructions under callgrind, 1,000 samples (half point, half trace), less a load-and-warm-up process:")
+        print("instructions under callgrind, 1,000 samples (half point, half trace), the measured step only:")
         print(f"  bare loop        {loop / 1e9:7.3f} G   ({loop / 1000 / 1e3:.0f} k per sample)")
         print(f"  saving loop      {saving / 1e9:7.3f} G   ({saving / 1000 / 1e3:.0f} k per sample)   "
               f"{100 * (saving / loop - 1):+.1f} % over the loop")
