@@ -163,10 +163,15 @@ class SampleLog:
             self.sync()
 
     def sync(self) -> None:
-        """fsync what was appended since the last sync."""
+        """fsync what was appended since the last sync (also from another thread than the one
+        appending: a line appended meanwhile marks the log for the next sync)."""
         if self._dirty and not self._fh.closed:
-            os.fsync(self._fh.fileno())
             self._dirty = False
+            try:
+                os.fsync(self._fh.fileno())
+            except BaseException:
+                self._dirty = True
+                raise
         self._last_sync = time.monotonic()
 
     def close(self) -> None:

@@ -1,14 +1,17 @@
 """The runner's per-sample branch: one invocation's state while answers arrive, and how each
 answer (or failed request) becomes a run-log record.
 
-For an I/O-bound adapter (a model behind HTTP) the answers are read, scored and logged by one
-scorer thread, so the event loop only sends and receives: a slot that frees sends its next
-request at once instead of after the answer is scored, and no answer costs the loop a
-hand-off to a thread pool. Other adapters score on the loop, as their answers come from the
-loop's own CPU time anyway: an answer that took `QUICK_S` or longer is scored and logged at
-once; quicker ones (a replay, a baseline, a cached answer) are scored and logged together, up to
-`BATCH` at a time and always before the event loop next waits on anything, so a fast model's
-run pays one write and one pass through the bookkeeping per batch rather than per answer.
+For an I/O-bound adapter (a model behind HTTP) the answers are read, scored and logged by a
+scoring task on the event loop that gives way to the network after every answer: a slot that
+frees sends its next request at once instead of after the answer is scored, and the answers
+of a burst are scored while the loop would otherwise wait for the next one. (A scorer thread
+did this before; with the interpreter lock, it held the loop up to 5 ms at a time in every
+burst, and its hand-offs cost a thread wake-up per batch.) The answers of other adapters come
+from the loop's own CPU time, so they are scored on the loop as they come: an answer that took
+`QUICK_S` or longer is scored and logged at once; quicker ones (a replay, a baseline, a cached
+answer) are scored and logged together, up to `BATCH` at a time and always before the event
+loop next waits on anything, so a fast model's run pays one write and one pass through the
+bookkeeping per batch rather than per answer.
 """
 
 from __future__ import annotations
@@ -16,13 +19,11 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
-import queue
-import threading
 import time
+from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
-from .._queues import take_all
 from ..adapter import Adapter, AdapterError, Prediction
 from ..protocols import Protocol
 from ..runlog import Record, SampleLog
@@ -49,22 +50,21 @@ def to_ask(record: Record | None) -> bool:
 
 
 
-#: Queued to the scorer thread: fsync the log now / no more answers will come.
-_SYNC, _STOP = object(), object()
-
 #: An answer computed on the event loop that took at least this long (seconds) is logged at once.
 QUICK_S = 0.002
-#: Quicker answers wait for at most this many others before they are logged together.
+#: Answers logged in one write, at most (quick answers, and the scoring task's batches).
 BATCH = 32
+
+_Answer = tuple[Sample, "Prediction | BaseException", float]
 
 
 class Session:
     """One invocation's state while samples are answered.
 
-    `finish` hands an answer to the scorer thread (I/O-bound adapters) or scores it inline;
-    either way each answer becomes one logged record, in the order answers arrive. `close`
-    waits for every handed-over answer to be logged, then re-raises what stopped the scorer
-    (e.g. a full disk), so nothing answered is silently dropped.
+    `finish` hands an answer to the scoring task (I/O-bound adapters) or scores it inline;
+    either way each answer becomes one logged record, in the order answers arrive. `drain`
+    (on the loop) and `close` (after it) log every answer handed over, then re-raise what
+    stopped the logging (e.g. a full disk), so nothing answered is silently dropped.
     """
 
     def __init__(self, adapter: Adapter, protocol: Protocol, log: SampleLog, records: dict, bar: Any) -> None:
@@ -72,10 +72,14 @@ class Session:
         self.box_sampling = getattr(adapter, "box_sampling", None)
         self.new = 0
         self.failures = 0
-        self.error: BaseException | None = None  # what stopped the scorer thread
-        self._queue: queue.SimpleQueue[Any] | None = queue.SimpleQueue() if adapter.io_bound else None
-        self._thread: threading.Thread | None = None  # started with the first answer
-        self._pending: list[tuple[Sample, Prediction | BaseException, float]] = []  # quick answers not yet logged
+        self.error: BaseException | None = None  # what stopped the logging, re-raised on the loop
+        self._io_bound = bool(adapter.io_bound)
+        self._answers: deque[_Answer] = deque()  # I/O-bound: handed over, not yet scored
+        self._scoring: asyncio.Task[None] | None = None  # the task that scores them
+        self._more: asyncio.Event | None = None  # set when answers arrive or the run ends
+        self._closing = False
+        self._syncing: asyncio.Future[None] | None = None  # an fsync of the log, off the loop
+        self._pending: list[_Answer] = []  # quick answers not yet logged
 
     def record(self, sample: Sample, pred: Prediction | BaseException, latency: float) -> Record:
         latency_s = round(latency, 6)
@@ -119,22 +123,22 @@ class Session:
             self.new += 1
 
     def finish(self, sample: Sample, pred: Prediction | BaseException, latency: float) -> None:
-        """Turn one answer into a logged record: queued to the scorer thread when there is one;
-        otherwise scored and logged now if it took `QUICK_S` or longer, else with the quick
-        answers around it (see the module's docstring). Raises what stopped the logging of an
-        earlier answer (e.g. a full disk), so the run stops asking."""
+        """Turn one answer into a logged record: handed to the scoring task for an I/O-bound
+        adapter; otherwise scored and logged now if it took `QUICK_S` or longer, else with the
+        quick answers around it (see the module's docstring). Raises what stopped the logging
+        of an earlier answer (e.g. a full disk), so the run stops asking."""
         self._hand_over([(sample, pred, latency)], latency)
 
-    def _hand_over(self, items: list[tuple[Sample, Prediction | BaseException, float]], latency: float) -> None:
+    def _hand_over(self, items: list[_Answer], latency: float) -> None:
         """`finish` for the answers of one request (several for a `predict_batch`), which took ``latency``."""
         if self.error is not None:
             raise self.error
-        if self._queue is not None:
-            if self._thread is None:
-                self._thread = threading.Thread(target=self._score_queued, name="vabench-scorer", daemon=True)
-                self._thread.start()
-            for item in items:
-                self._queue.put(item)
+        if self._io_bound:
+            self._answers.extend(items)
+            if not self._wake_scoring():  # no event loop runs: score them here
+                self._log_answers(self._take_answers())
+                if self.error is not None:
+                    raise self.error
             return
         waiting = bool(self._pending)
         self._pending.extend(items)
@@ -150,30 +154,96 @@ class Session:
         if self.error is not None:
             raise self.error
 
+    def _wake_scoring(self) -> bool:
+        """Make sure the scoring task runs on the running event loop and sees the answers
+        handed over; False when no event loop runs."""
+        if self._scoring is not None and not self._scoring.done():
+            self._more.set()  # type: ignore[union-attr]
+            return True
+        try:
+            loop = asyncio.get_running_loop()
+        except RuntimeError:
+            return False
+        self._closing = False
+        self._more = asyncio.Event()
+        self._scoring = loop.create_task(self._score_answers(), name="vabench-scoring")
+        return True
+
+    async def _score_answers(self) -> None:
+        """The scoring task: scores the answers handed over, one at a time and in order, giving
+        way to whatever else the loop has ready after each (a response to read, a request to
+        send), and logs them up to `BATCH` per write, the last ones before it waits for more.
+        Once `error` is set it scores nothing more (what follows is asked again on resume)."""
+        assert self._more is not None
+        while True:
+            if not self._answers:
+                if self._closing:
+                    return
+                self._more.clear()
+                await self._more.wait()
+                continue
+            done: list[Record] = []
+            try:
+                while self._answers and len(done) < BATCH:
+                    item = self._answers.popleft()
+                    try:
+                        done.append(self.record(*item))
+                    except BaseException as exc:  # noqa: BLE001 - re-raised by finish/drain/close
+                        self._fail(exc)
+                        break
+                    await asyncio.sleep(0)  # the network first: answers wait in memory meanwhile
+            finally:  # also when the loop cancels this task: what was scored is logged
+                self._keep_logged(done)
+
+    def _take_answers(self) -> list[_Answer]:
+        items = list(self._answers)
+        self._answers.clear()
+        return items
+
+    def _fail(self, exc: BaseException) -> None:
+        """Keep the first failure, to be re-raised on the loop; the answers not yet scored are
+        dropped (a resume asks for them again)."""
+        if self.error is None:
+            self.error = exc
+        self._answers.clear()
+
     def sync(self) -> None:
-        """fsync the log, from the thread that writes it."""
-        if self._thread is not None:
-            self._queue.put(_SYNC)  # type: ignore[union-attr]
-        else:
-            self._log_pending()
-            self.log.sync()
+        """fsync the log: for an I/O-bound adapter on a thread of the running loop (one at a time),
+        so the loop never waits on the disk; otherwise here, after logging the quick answers."""
+        if self._io_bound:
+            try:
+                loop = asyncio.get_running_loop()
+            except RuntimeError:
+                self.log.sync()
+                return
+            if self._syncing is None or self._syncing.done():
+                self._syncing = loop.run_in_executor(None, self.log.sync)
+            return
+        self._log_pending()
+        self.log.sync()
 
     async def drain(self) -> None:
-        """Wait, without blocking the event loop, until every answer handed over is logged;
-        raises what stopped the logging."""
-        if self._thread is not None and self._thread.is_alive():
-            self._queue.put(_STOP)  # type: ignore[union-attr]
-            await asyncio.to_thread(self._thread.join)
+        """Wait, without blocking the event loop, until every answer handed over is logged (and
+        an fsync under way has ended); raises what stopped the logging."""
+        self._closing = True
+        if self._scoring is not None and not self._scoring.done():
+            self._more.set()  # type: ignore[union-attr]
+            await self._scoring
+        if self._syncing is not None:
+            try:
+                await self._syncing
+            except Exception as exc:  # noqa: BLE001 - a failed fsync: re-raised below
+                self._fail(exc)
+        self._log_answers(self._take_answers())
         self._log_pending()
         if self.error is not None:
             raise self.error
 
     def close(self) -> None:
-        """Log every answer handed over and stop the scorer thread (a no-op once drained); raises
-        what stopped the logging."""
-        if self._thread is not None and self._thread.is_alive():
-            self._queue.put(_STOP)  # type: ignore[union-attr]
-            self._thread.join()
+        """Log every answer handed over and not yet logged (a no-op once drained; the loop may
+        be gone, e.g. after Ctrl-C outside the runner's handler); raises what stopped the logging."""
+        self._closing = True
+        self._log_answers(self._take_answers())
         self._log_pending()
         if self.error is not None:
             raise self.error
@@ -184,48 +254,27 @@ class Session:
             items, self._pending = self._pending, []
             self._log_answers(items)
 
-    def _log_answers(self, items: Sequence[tuple[Sample, Prediction | BaseException, float]]) -> None:
+    def _log_answers(self, items: Sequence[_Answer]) -> None:
         """Score ``items`` and log them in one write. The first failure is kept in `error`, to be
         re-raised on the loop: what was scored before it is still logged, the answers after it
         are dropped (a resume asks for them again), and so is every answer once `error` is set."""
-        if self.error is not None:
+        if self.error is not None or not items:
             return
         done: list[Record] = []
-        try:
-            for item in items:
-                try:
-                    done.append(self.record(*item))
-                except BaseException as exc:  # noqa: BLE001 - re-raised by finish/drain/close
-                    self.error = exc
-                    break
-            self._keep_all(done)
-        except BaseException as exc:  # noqa: BLE001 - the log failed: re-raised as above
-            self.error = exc
+        for item in items:
+            try:
+                done.append(self.record(*item))
+            except BaseException as exc:  # noqa: BLE001 - re-raised by finish/drain/close
+                self._fail(exc)
+                break
+        self._keep_logged(done)
 
-    def _score_queued(self) -> None:
-        """The scorer thread: takes every answer queued so far, scores them, and logs them in one
-        write (one system call, and one wait for the interpreter lock after it, per batch instead
-        of per answer; each batch is flushed before the next is taken)."""
-        assert self._queue is not None
-        while True:
-            batch = take_all(self._queue)
-            answers: list[Any] = []
-            for item in batch:
-                if item is _STOP:
-                    break
-                if item is _SYNC:
-                    self._log_answers(answers)
-                    answers = []
-                    if self.error is None:
-                        try:
-                            self.log.sync()
-                        except BaseException as exc:  # noqa: BLE001 - re-raised on the loop
-                            self.error = exc
-                else:
-                    answers.append(item)
-            self._log_answers(answers)
-            if any(item is _STOP for item in batch):
-                return
+    def _keep_logged(self, recs: list[Record]) -> None:
+        """`_keep_all`, a failure of the log kept in `error`."""
+        try:
+            self._keep_all(recs)
+        except BaseException as exc:  # noqa: BLE001 - the log failed: re-raised as above
+            self._fail(exc)
 
     def _keep_all(self, recs: list[Record]) -> None:
         """Log ``recs`` (one write), then count them as answered."""

@@ -1,5 +1,5 @@
 """The runner in-process: resume, errors and retries, bounded concurrency, batching, conflicts,
-redaction, the header it writes, and the scorer thread of I/O-bound adapters. Suites are built in
+redaction, the header it writes, and the scoring task of I/O-bound adapters. Suites are built in
 memory; adapters are local stand-ins."""
 
 from __future__ import annotations
@@ -176,11 +176,11 @@ def test_nan_in_an_answer_does_not_break_the_log(tmp_path):
     assert read_run(tmp_path / "run").records[0].parsed["points"] == [[None, 1.0]]
 
 
-# -- I/O-bound adapters: answers are scored and logged by the scorer thread -----------------
+# -- I/O-bound adapters: answers are scored and logged by the scoring task ------------------
 
 
 class IOStub(Stub):
-    """A `Stub` that says it waits on the network, so its answers go to the scorer thread."""
+    """A `Stub` that says it waits on the network, so its answers go to the scoring task."""
 
     io_bound = True
 
@@ -190,29 +190,42 @@ def run_io(tmp_path: Path, adapter, n: int = 6, **opts):
 
 
 def test_the_next_request_goes_out_before_the_last_answer_is_scored(tmp_path):
-    asked: dict[str, threading.Event] = {f"s{i:02d}": threading.Event() for i in range(4)}
-    loop_threads: set[int] = set()
-    scoring_threads: set[int] = set()
+    events: list[tuple[str, str]] = []
 
     class Chained(IOStub):
         async def predict(self, sample):
-            loop_threads.add(threading.get_ident())
-            asked[sample.id].set()
+            events.append(("asked", sample.id))
             return await super().predict(sample)
 
         def output_format(self, sample):
-            # reading answer k waits until sample k+1 was asked: with one slot, only a runner that
-            # sends the next request before scoring the last answer gets past this
-            scoring_threads.add(threading.get_ident())
-            following = f"s{int(sample.id[1:]) + 1:02d}"
-            if following in asked and not asked[following].wait(timeout=10):
-                raise TimeoutError(f"{following} was not asked while {sample.id} was being scored")
+            events.append(("scored", sample.id))
             return OutputFormat.of("json", "pixel")
 
-    res = run_io(tmp_path, Chained(), n=4, concurrency=1)
-    assert res.status == "complete", [r.reason for r in read_run(tmp_path / "run").records]
-    assert res.header["counts"]["ok"] == 4
-    assert scoring_threads.isdisjoint(loop_threads)
+    res = run_io(tmp_path, Chained(delay=0.01), n=4, concurrency=1)
+    assert res.status == "complete" and res.header["counts"]["ok"] == 4
+    # with one slot, only a runner that sends the next request before scoring the last answer
+    # asks sample k+1 before it reads answer k
+    for k in range(3):
+        assert events.index(("asked", f"s{k + 1:02d}")) < events.index(("scored", f"s{k:02d}")), events
+
+
+def test_answers_are_scored_while_the_loop_waits_on_the_network(tmp_path):
+    loop_threads: set[int] = set()
+    scoring_threads: set[int] = set()
+
+    class Watched(IOStub):
+        async def predict(self, sample):
+            loop_threads.add(threading.get_ident())
+            await asyncio.sleep(0.005)  # the answers of the other slots are scored meanwhile
+            return await super().predict(sample)
+
+        def output_format(self, sample):
+            scoring_threads.add(threading.get_ident())
+            return OutputFormat.of("json", "pixel")
+
+    res = run_io(tmp_path, Watched(), n=40, concurrency=8)
+    assert res.status == "complete" and res.header["counts"]["ok"] == 40
+    assert scoring_threads == loop_threads, "scored on the loop: no thread of its own"
 
 
 def test_answers_queued_for_scoring_when_ctrl_c_comes_are_logged(tmp_path):
@@ -297,8 +310,8 @@ def test_outside_a_run_a_send_slot_bounds_nothing():
     assert asyncio.run(asyncio.wait_for(main(), 5))
 
 
-def test_the_scorer_logs_a_batch_in_one_write_and_keeps_what_came_before_a_crash(tmp_path, monkeypatch):
-    from vabench.runner._session import _STOP, Session
+def test_the_scoring_task_logs_a_batch_in_one_write_and_keeps_what_came_before_a_crash(tmp_path, monkeypatch):
+    from vabench.runner._session import Session
 
     writes: list[int] = []
     real = SampleLog.append_all
@@ -323,13 +336,44 @@ def test_the_scorer_logs_a_batch_in_one_write_and_keeps_what_came_before_a_crash
             return real_record(sample, pred, latency)
 
         session.record = record
-        for s in samples:
-            session._queue.put((s, Prediction(text="[[10, 10]]"), 0.1))
-        session._queue.put(_STOP)
-        session._score_queued()  # here, not on a thread: the five answers form one batch
+
+        async def go():
+            for s in samples:  # handed over at once: the task first runs when this awaits
+                session.finish(s, Prediction(text="[[10, 10]]"), 0.1)
+            await session.drain()
+
+        with pytest.raises(RuntimeError, match="a bug while recording"):
+            asyncio.run(go())
     assert writes == [3]  # s00..s02 in one write; s03 crashed; s04 waits for a resume
     assert isinstance(session.error, RuntimeError)
     assert [r.id for r in read_run_records(tmp_path / "samples.jsonl")] == ["s00", "s01", "s02"]
+    with pytest.raises(RuntimeError, match="a bug while recording"):
+        session.finish(samples[4], Prediction(text="[[10, 10]]"), 0.1)  # the run stops asking
+
+
+def test_answers_handed_over_when_the_loop_ends_are_logged_by_close(tmp_path):
+    from vabench.runner._session import Session
+
+    class Bar:
+        def update(self, n):
+            pass
+
+        def set_postfix_str(self, *a, **k):
+            pass
+
+    samples = suite(5).suite.samples
+    with SampleLog(tmp_path / "samples.jsonl") as log:
+        session = Session(IOStub(), FSD_PAPER, log, {}, Bar())
+
+        async def go():  # the loop ends without a drain (the task is cancelled): close logs them
+            for s in samples:
+                session.finish(s, Prediction(text="[[10, 10]]"), 0.1)
+            await asyncio.sleep(0)  # the task scores one answer, then gives way
+
+        asyncio.run(go())
+        session.close()
+    assert sorted(r.id for r in read_run_records(tmp_path / "samples.jsonl")) == [s.id for s in samples]
+    assert session.new == 5
 
 
 def read_run_records(path):
