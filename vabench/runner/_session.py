@@ -54,6 +54,9 @@ def to_ask(record: Record | None) -> bool:
 QUICK_S = 0.002
 #: Answers logged in one write, at most (quick answers, and the scoring task's batches).
 BATCH = 32
+#: Served answers the scoring task lets wait while it gives way to the network; beyond it (a
+#: flood of cached answers, scoring slower than answers come) it scores without giving way.
+BACKLOG = 1024
 
 _Answer = tuple[Sample, "Prediction | BaseException", float]
 
@@ -172,7 +175,8 @@ class Session:
     async def _score_answers(self) -> None:
         """The scoring task: scores the answers handed over, one at a time and in order, giving
         way to whatever else the loop has ready after each (a response to read, a request to
-        send), and logs them up to `BATCH` per write, the last ones before it waits for more.
+        send) while fewer than `BACKLOG` wait, and logs them up to `BATCH` per write, the last
+        ones before it waits for more.
         Once `error` is set it scores nothing more (what follows is asked again on resume)."""
         assert self._more is not None
         while True:
@@ -191,7 +195,8 @@ class Session:
                     except BaseException as exc:  # noqa: BLE001 - re-raised by finish/drain/close
                         self._fail(exc)
                         break
-                    await asyncio.sleep(0)  # the network first: answers wait in memory meanwhile
+                    if len(self._answers) < BACKLOG:
+                        await asyncio.sleep(0)  # the network first: answers wait in memory meanwhile
             finally:  # also when the loop cancels this task: what was scored is logged
                 self._keep_logged(done)
 

@@ -351,6 +351,34 @@ def test_the_scoring_task_logs_a_batch_in_one_write_and_keeps_what_came_before_a
         session.finish(samples[4], Prediction(text="[[10, 10]]"), 0.1)  # the run stops asking
 
 
+def test_a_flood_of_answers_is_scored_down_to_the_backlog_before_the_loop_gets_control(tmp_path):
+    from vabench.runner import _session
+    from vabench.runner._session import Session
+
+    class Bar:
+        def update(self, n):
+            pass
+
+        def set_postfix_str(self, *a, **k):
+            pass
+
+    one = suite(1).suite.samples[0]
+    left: list[int] = []
+    with SampleLog(tmp_path / "samples.jsonl") as log:
+        session = Session(IOStub(), FSD_PAPER, log, {}, Bar())
+
+        async def go():
+            for _ in range(_session.BACKLOG + 100):  # e.g. cached answers, faster than scoring
+                session.finish(one, Prediction(text="[[10, 10]]"), 0.0)
+            await asyncio.sleep(0)  # the scoring task's first turn
+            left.append(len(session._answers))
+            await session.drain()
+
+        asyncio.run(go())
+    assert 0 < left[0] < _session.BACKLOG  # scored down to the backlog, then it gave way
+    assert session.new == _session.BACKLOG + 100
+
+
 def test_answers_handed_over_when_the_loop_ends_are_logged_by_close(tmp_path):
     from vabench.runner._session import Session
 
