@@ -185,6 +185,16 @@ class IOStub(Stub):
     io_bound = True
 
 
+class NoBar:
+    """The progress bar a `Session` is given, doing nothing."""
+
+    def update(self, n):
+        pass
+
+    def set_postfix_str(self, *a, **k):
+        pass
+
+
 def run_io(tmp_path: Path, adapter, n: int = 6, **opts):
     return execute(tmp_path / "run", adapter, [suite(n)], FSD_PAPER, RunOptions(progress=False, **opts))
 
@@ -317,17 +327,10 @@ def test_the_scoring_task_logs_a_batch_in_one_write_and_keeps_what_came_before_a
     real = SampleLog.append_all
     monkeypatch.setattr(SampleLog, "append_all", lambda self, recs: (writes.append(len(recs)), real(self, recs)))
 
-    class Bar:
-        def update(self, n):
-            pass
-
-        def set_postfix_str(self, *a, **k):
-            pass
-
     adapter = IOStub()
     samples = suite(5).suite.samples
     with SampleLog(tmp_path / "samples.jsonl") as log:
-        session = Session(adapter, FSD_PAPER, log, {}, Bar())
+        session = Session(adapter, FSD_PAPER, log, {}, NoBar())
         real_record = session.record
 
         def record(sample, pred, latency):
@@ -355,17 +358,10 @@ def test_a_flood_of_answers_is_scored_down_to_the_backlog_before_the_loop_gets_c
     from vabench.runner import _session
     from vabench.runner._session import Session
 
-    class Bar:
-        def update(self, n):
-            pass
-
-        def set_postfix_str(self, *a, **k):
-            pass
-
     one = suite(1).suite.samples[0]
     left: list[int] = []
     with SampleLog(tmp_path / "samples.jsonl") as log:
-        session = Session(IOStub(), FSD_PAPER, log, {}, Bar())
+        session = Session(IOStub(), FSD_PAPER, log, {}, NoBar())
 
         async def go():
             for _ in range(_session.BACKLOG + 100):  # e.g. cached answers, faster than scoring
@@ -382,16 +378,9 @@ def test_a_flood_of_answers_is_scored_down_to_the_backlog_before_the_loop_gets_c
 def test_answers_handed_over_when_the_loop_ends_are_logged_by_close(tmp_path):
     from vabench.runner._session import Session
 
-    class Bar:
-        def update(self, n):
-            pass
-
-        def set_postfix_str(self, *a, **k):
-            pass
-
     samples = suite(5).suite.samples
     with SampleLog(tmp_path / "samples.jsonl") as log:
-        session = Session(IOStub(), FSD_PAPER, log, {}, Bar())
+        session = Session(IOStub(), FSD_PAPER, log, {}, NoBar())
 
         async def go():  # the loop ends without a drain (the task is cancelled): close logs them
             for s in samples:
