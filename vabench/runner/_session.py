@@ -176,8 +176,8 @@ class Session:
         """The scoring task: scores the answers handed over, one at a time and in order, giving
         way to whatever else the loop has ready after each (a response to read, a request to
         send) while fewer than `BACKLOG` wait, and logs them up to `BATCH` per write, the last
-        ones before it waits for more.
-        Once `error` is set it scores nothing more (what follows is asked again on resume)."""
+        ones before it waits for more. Once `error` is set it scores nothing more (what follows
+        is asked again on resume)."""
         assert self._more is not None
         while True:
             if not self._answers:
