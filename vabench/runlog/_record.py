@@ -121,8 +121,6 @@ class Record:
         """``Record(**values)`` without the frozen dataclass's field-by-field set-up: for the
         runner, which builds one per answer (the fields are trusted, as the constructor's are)."""
         keys = values.keys()
-        if keys == _BUILD_FIELDS:  # every field given (the runner's records)
-            return cls._filled({**_TEMPLATE, **values})
         if not (_REQUIRED_SET <= keys <= _BUILD_FIELDS):
             raise TypeError(f"a record needs {', '.join(_REQUIRED)} and takes only its fields; got {', '.join(keys)}")
         return cls._filled({**_TEMPLATE, "metrics": {}, "extra": {}, **values})

@@ -34,15 +34,15 @@ __all__ = ["DERIVED_FIELDS", "SCORING_STAGE", "carry_derived", "error_record", "
 SCORING_STAGE = "scoring"
 
 
-def _base(sample: Sample) -> dict[str, Any]:
+def _subtask(sample: Sample) -> str | None:
+    """The ``subtask`` a record keeps for ``sample`` (its metadata's, as text)."""
     sub = sample.meta.get("subtask")
-    return {
-        "suite": sample.suite,
-        "id": sample.id,
-        "task": sample.task,
-        "group": sample.group,
-        "subtask": None if sub is None else str(sub),
-    }
+    return None if sub is None else str(sub)
+
+
+def _base(sample: Sample) -> dict[str, Any]:
+    return {"suite": sample.suite, "id": sample.id, "task": sample.task, "group": sample.group,
+            "subtask": _subtask(sample)}
 
 
 def score_record(
@@ -80,12 +80,11 @@ def score_record(
                                parsed=answer.to_json() if answer is not None else None, extra=extra,
                                latency_s=latency_s, usage=usage, cached=cached)
     assert result.answer is not None  # score_sample always returns what it scored
-    sub = sample.meta.get("subtask")
-    # every field, in the order Record declares them
+    # every field, in the order Record declares them (`_base`'s, interleaved with the scored ones)
     values = {"suite": sample.suite, "id": sample.id, "task": sample.task, "status": result.status,
               "reason": result.reason, "raw": result.raw, "format": result.format,
               "parsed": result.answer.to_json(), "metrics": result.metrics, "counted": result.counted,
-              "group": sample.group, "subtask": None if sub is None else str(sub), "latency_s": latency_s,
+              "group": sample.group, "subtask": _subtask(sample), "latency_s": latency_s,
               "usage": usage, "cached": cached, "extra": dict(extra)}
     return Record.from_fields(values)
 
