@@ -6,21 +6,43 @@ once; it builds each request (images read and encoded, cache looked up) as soon 
 the sample, and holds `send_slot` only from the moment the request leaves until its answer is
 read. The requests at the server never exceed ``--concurrency``, and a slot that frees sends
 a request that is already built instead of starting to build one.
+
+The runner hands out the second ``--concurrency`` samples once every slot is first held (its
+``on_full`` of `send_slots`), or once a worker of the first half is back: before that, building
+them would only slow down the building and sending of the first requests, which take the slots.
 """
 
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextvars import ContextVar
-from typing import TYPE_CHECKING, Any
-
-if TYPE_CHECKING:  # asyncio is imported by what runs a loop, not by every reader of this module
-    import asyncio
+from typing import Any
 
 __all__ = ["send_slot", "send_slots"]
 
-_SLOTS: ContextVar[asyncio.Semaphore | None] = ContextVar("vabench_send_slots", default=None)
+_SLOTS: ContextVar[_Slots | None] = ContextVar("vabench_send_slots", default=None)
+
+
+class _Slots:
+    """The run's send slots: a semaphore, and what to call (once) when every slot is first held."""
+
+    __slots__ = ("_free", "_on_full")
+
+    def __init__(self, limit: int, on_full: Callable[[], object] | None) -> None:
+        import asyncio
+
+        self._free = asyncio.Semaphore(limit)
+        self._on_full = on_full
+
+    async def acquire(self) -> None:
+        await self._free.acquire()
+        if self._on_full is not None and self._free.locked():
+            on_full, self._on_full = self._on_full, None
+            on_full()
+
+    def release(self) -> None:
+        self._free.release()
 
 
 class _SendSlot:
@@ -49,12 +71,11 @@ def send_slot() -> _SendSlot:
 
 
 @contextlib.contextmanager
-def send_slots(limit: int | None) -> Iterator[None]:
+def send_slots(limit: int | None, on_full: Callable[[], object] | None = None) -> Iterator[None]:
     """Within the block, tasks created here (and the code they run) share ``limit`` send slots;
-    None: no bound. Used by the runner around the tasks that answer samples."""
-    import asyncio
-
-    token = _SLOTS.set(asyncio.Semaphore(limit) if limit is not None else None)
+    None: no bound. ``on_full`` is called once, the first time every slot is held. Used by the
+    runner around the tasks that answer samples."""
+    token = _SLOTS.set(_Slots(limit, on_full) if limit is not None else None)
     try:
         yield
     finally:

@@ -163,9 +163,23 @@ async def _drive(session: Session, pending: list[Sample], options: RunOptions) -
     batches = [pending[i : i + size] for i in range(0, len(pending), size)]
     it = iter(batches)
 
-    async def worker() -> None:
-        for batch in it:  # one shared iterator: each worker takes the next batch when free
-            await session.answer(batch)
+    # An adapter that prepares ahead gets twice the samples and bounds what it sends itself. The
+    # second half starts once every send slot is held, or once a worker of the first half is
+    # back (a cached answer never takes a slot; a failed log stops the workers): until then
+    # its preparing would only hold up the first requests, and no slot could take what it builds.
+    more = asyncio.Event()
+
+    async def worker(second_half: bool) -> None:
+        if second_half:
+            await more.wait()
+            if session.error is not None:  # the log failed meanwhile: ask nothing more
+                return
+        try:
+            for batch in it:  # one shared iterator: each worker takes the next batch when free
+                await session.answer(batch)
+                more.set()
+        finally:
+            more.set()
 
     async def syncer() -> None:
         while True:
@@ -173,11 +187,11 @@ async def _drive(session: Session, pending: list[Sample], options: RunOptions) -
             session.sync()
 
     loop = asyncio.get_running_loop()
-    # an adapter that prepares ahead gets twice the samples and bounds what it sends itself
     ahead = bool(getattr(session.adapter, "prepares_ahead", False))
-    with send_slots(options.concurrency if ahead else None):  # the tasks made here share the slots
-        workers = [asyncio.create_task(worker())
-                   for _ in range(min(options.concurrency * (2 if ahead else 1), len(batches)))]
+    # the tasks made here share the slots
+    with send_slots(options.concurrency if ahead else None, on_full=more.set):
+        workers = [asyncio.create_task(worker(i >= options.concurrency))
+                   for i in range(min(options.concurrency * (2 if ahead else 1), len(batches)))]
     sync_task = asyncio.create_task(syncer())
     interrupted = False
 
