@@ -168,3 +168,26 @@ def test_building_the_messages_runs_off_the_loop(tmp_path, cache_on):
 
         text, loop_thread = asyncio.run(go())
     assert text == "ok" and threads and loop_thread not in threads
+
+
+def test_the_entries_of_one_turn_of_the_loop_go_to_the_writer_as_one_item(tmp_path, monkeypatch):
+    """A burst of answers wakes the writer thread once, not once per answer; what is still held
+    when the client closes is written too."""
+    items: list[list[str]] = []
+    real = Writer.put
+    monkeypatch.setattr(Writer, "put", lambda self, item: (items.append([k for k, _ in item]), real(self, item)))
+    client = ChatClient("http://127.0.0.1:9/v1", cache=ResponseCache(tmp_path / "r.sqlite"))
+
+    async def go():
+        for key in ("a", "b", "c"):
+            client._store(key, {"text": key})
+        assert items == [] and client._unwritten.keys() == {"a", "b", "c"}  # held, and still hits
+        await asyncio.sleep(0)  # the end of the turn
+        client._store("d", {"text": "d"})
+        await client.aclose()  # before the turn ends: handed over by the close
+
+    asyncio.run(go())
+    assert items == [["a", "b", "c"], ["d"]]
+    cache = ResponseCache(tmp_path / "r.sqlite")
+    assert [cache.get(k) for k in "abcd"] == [{"text": k} for k in "abcd"]
+    cache.close()

@@ -124,7 +124,8 @@ class ChatClient:
         # builds requests and reads the cache off the event loop; writes cache entries behind it
         self._worker = Worker("vabench-prepare")
         self._writer: Writer | None = None
-        self._unwritten: dict[str, dict[str, Any]] = {}  # queued for the writer: lookups see them
+        self._unwritten: dict[str, dict[str, Any]] = {}  # not yet stored: lookups see them
+        self._to_write: list[tuple[str, dict[str, Any]]] = []  # stored in this turn of the loop
         self._fingerprint: str | None = None  # the last system_fingerprint a live answer carried
 
     @property
@@ -264,16 +265,28 @@ class ChatClient:
         return text, usage
 
     def _store(self, key: str, entry: dict[str, Any]) -> None:
-        """Write a cache entry without holding up the answer: one writer thread, in order, the
-        entries queued meanwhile in one transaction, and no wake-up of the event loop when it
-        is done; `aclose` waits for what is queued."""
+        """Write a cache entry without holding up the answer. The entries of one turn of the
+        event loop go to the writer thread together, at the end of the turn: one hand-off and at
+        most one wake-up of the thread for a burst of answers, not one each. The thread writes
+        them in order, those queued meanwhile in one transaction, and never wakes the loop when
+        it is done; lookups see an entry until it is written, and `aclose` waits for them all."""
+        self._unwritten[key] = entry
+        if not self._to_write:
+            asyncio.get_running_loop().call_soon(self._hand_to_writer)
+        self._to_write.append((key, entry))
+
+    def _hand_to_writer(self) -> None:
+        """Queue the entries stored since the last hand-off for the writer thread (one item)."""
+        if not self._to_write:
+            return
+        entries, self._to_write = self._to_write, []
         if self._writer is None:
             self._writer = Writer(self._write, "vabench-cache")
-        self._unwritten[key] = entry
-        self._writer.put((key, entry))
+        self._writer.put(entries)
 
-    def _write(self, entries: list[tuple[str, dict[str, Any]]]) -> None:
-        """On the writer thread: store ``entries``, then stop answering them from memory."""
+    def _write(self, batches: list[list[tuple[str, dict[str, Any]]]]) -> None:
+        """On the writer thread: store the entries of ``batches``, then stop answering them from memory."""
+        entries = [entry for batch in batches for entry in batch]
         try:
             self.cache.put_many(entries)  # type: ignore[union-attr]
         finally:
@@ -395,11 +408,19 @@ class ChatClient:
             self._probing = {}
 
     async def aclose(self) -> None:
-        """Close pooled connections and the cache (after the entries still being written)."""
-        await asyncio.to_thread(self._worker.close)
-        if self._writer is not None:
-            writer, self._writer = self._writer, None
-            await asyncio.to_thread(writer.close)
-        await self.release_transport()
+        """Close pooled connections and the cache, after the entries still to be written.
+
+        The threads' ends and the cache's close (SQLite folds its write-ahead log into the
+        file) run on a thread while the loop closes the connections: the end of a run waits
+        for the longer of the two, not for both."""
+        self._hand_to_writer()
+        writer, self._writer = self._writer, None
+        await asyncio.gather(asyncio.to_thread(self._close_threads, writer), self.release_transport())
+
+    def _close_threads(self, writer: Writer | None) -> None:
+        """Off the loop: stop the prepare worker, let ``writer`` store what is queued, close the cache."""
+        self._worker.close()
+        if writer is not None:
+            writer.close()
         if self.cache is not None:
             self.cache.close()
