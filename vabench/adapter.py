@@ -65,14 +65,15 @@ class Adapter(ABC):
     tasks: ClassVar[frozenset[str]] = frozenset()
     #: Samples the runner hands to :meth:`predict_batch` at once.
     batch_size: int = 1
-    #: True when answers mostly wait on a server: the runner then parses and scores in a worker
-    #: thread so that waiting requests keep being dispatched meanwhile.
+    #: True when answers mostly wait on a server: the runner then parses and scores them in a
+    #: task on the event loop that gives way to the network after each answer, so that waiting
+    #: requests keep being dispatched meanwhile.
     io_bound: ClassVar[bool] = False
     #: True when :meth:`predict` builds its request first and holds `send_slot` only while the
     #: request is at the server: the runner then hands out up to twice ``--concurrency`` samples
-    #: at once (the extra ones are prepared while others wait on the server) and bounds the
-    #: requests at the server by the slots instead. Leave False unless every request is sent
-    #: inside ``async with send_slot():``.
+    #: at once (the extra ones, handed out once every slot is first held, are prepared while
+    #: others wait on the server) and bounds the requests at the server by the slots instead.
+    #: Leave False unless every request is sent inside ``async with send_slot():``.
     prepares_ahead: bool = False
     #: One line on what the adapter needs to run (shown by ``vabench models``).
     requires: ClassVar[str] = "nothing"
