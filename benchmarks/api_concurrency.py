@@ -17,9 +17,12 @@ invocation:
   the same body shape (image as a data URL) at the same concurrency.
 
 The ideal is ``ceil(n / level) * delay``. Printed per level: fraction of ideal for both, their
-ratio, and the run's CPU per request (process CPU minus the median of three one-sample runs
-of the same command, over the extra samples). Each level times both loops ``--repeat`` times
-(3), interleaved, and compares the best of each: a 1-second timing on a shared 2-core
+ratio, and the run's CPU per request: the process CPU of each timed run minus that of a
+one-sample run of the same command just before it (start-up, suite loading, probe), over the
+extra samples, the median over the repeats. (A start-up figure taken once per invocation did
+not share the timed runs' slow or quick spells of the host: one invocation gave 0.05 ms at 64
+in flight beside 0.63-0.69 ms at the other levels.) Each level times both loops ``--repeat``
+times (3), interleaved, and compares the best of each: a 1-second timing on a shared 2-core
 machine varies by a tenth from one try to the next, in either direction. Targets: the run
 >= 0.9 of the bare loop at every level; >= 0.9 of ideal at 16, >= 0.75 at 64, >= 0.6 at 256;
 <= 2 ms CPU per request. Exits 1 when any is missed, 2 when the setup fails. The server shares the machine's cores, so on a busy
@@ -168,20 +171,21 @@ def main() -> int:
         body = request_body(suite)
         server, url = start_server(args.server, args.delay, budget)
         try:
-            # the fixed cost (start-up, suite loading, probe): the median of three one-sample runs
-            cpu_one = statistics.median(
-                vabench_run(url, suite, tmp_path / f"one{k}", 1, 1, tmp_path / f"cache-one{k}")[1] for k in range(3))
             for level in levels:
                 ideal = math.ceil(args.samples / level) * args.delay
-                runs, bares = [], []
+                runs, bares, fixed = [], [], []
                 for k in range(args.repeat):  # interleaved, each from a cold cache and a fresh folder
+                    # the fixed cost (start-up, suite loading, probe), measured beside the run it is taken from
+                    fixed.append(vabench_run(url, suite, tmp_path / f"one{level}-{k}", level, 1,
+                                             tmp_path / f"cache-one{level}-{k}")[1])
                     runs.append(vabench_run(url, suite, tmp_path / f"run{level}-{k}", level, None,
                                             tmp_path / f"cache{level}-{k}"))
                     bares.append(asyncio.run(bare_loop(url, body, args.samples, level)))
                 run_s, bare_s = min(r[0] for r in runs), min(bares)
                 header = runs[0][2]
                 n = header["counts"]["ok"] + header["counts"]["parse_failures"] + header["counts"]["errors"]
-                cpu_ms = max(0.0, statistics.median(r[1] for r in runs) - cpu_one) / max(1, n - 1) * 1000
+                cpu_ms = statistics.median(max(0.0, r[1] - one) for r, one in zip(runs, fixed, strict=True)) \
+                    / max(1, n - 1) * 1000
                 rows.append((level, ideal / run_s, ideal / bare_s, bare_s / run_s, cpu_ms, run_s, bare_s, ideal))
         finally:
             server.kill()
