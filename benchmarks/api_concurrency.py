@@ -25,8 +25,10 @@ in flight beside 0.63-0.69 ms at the other levels.) Each level times both loops 
 times (3), interleaved, and compares the best of each: a 1-second timing on a shared 2-core
 machine varies by a tenth from one try to the next, in either direction. Targets: the run
 >= 0.9 of the bare loop at every level; >= 0.9 of ideal at 16, >= 0.75 at 64, >= 0.6 at 256;
-<= 2 ms CPU per request. Exits 1 when any is missed, 2 when the setup fails. The server shares the machine's cores, so on a busy
-machine the figures drop: rerun when it is quiet.
+<= 2 ms CPU per request at 64 and 256 (at 16 every answer comes alone and pays the thread
+wake-ups of the client's worker and writer in full: printed, not judged). Exits 1 when any is
+missed, 2 when the setup fails. The server shares the machine's cores, so on a busy machine
+the figures drop: rerun when it is quiet.
 
     python benchmarks/api_concurrency.py [--samples 1000] [--delay 0.2] [--levels 16,64,256]
                                          [--repeat 3] [--server lean|fixture]
@@ -58,6 +60,8 @@ REPLY = '{"points": [[500, 500]]}'
 TARGET_IDEAL = {16: 0.9, 64: 0.75, 256: 0.6}
 TARGET_VS_BARE = 0.9
 TARGET_CPU_MS = 2.0
+#: The levels the CPU target holds at (issue 15: "≤ 2 ms here at 64 and 256 in flight").
+CPU_LEVELS = frozenset({64, 256})
 
 
 def setup_failed(message: str) -> NoReturn:
@@ -200,13 +204,14 @@ def main() -> int:
             flags.append(f"run below {target} of ideal")
         if vs < TARGET_VS_BARE:
             flags.append(f"run below {TARGET_VS_BARE} of bare")
-        if cpu_ms > TARGET_CPU_MS:
+        if level in CPU_LEVELS and cpu_ms > TARGET_CPU_MS:
             flags.append(f"CPU above {TARGET_CPU_MS} ms")
         missed += flags
         print(f"{level:9d}  {run_f:9.2f}  {bare_f:10.2f}  {vs:8.2f}  {cpu_ms:10.2f} ms   "
               f"({run_s:.2f}, {bare_s:.2f}, {ideal:.2f})" + (f"  MISSED: {'; '.join(flags)}" if flags else ""))
     print(f"targets: run >= {TARGET_VS_BARE} of bare; of ideal >= "
-          + ", ".join(f"{v} at {k}" for k, v in TARGET_IDEAL.items()) + f"; CPU <= {TARGET_CPU_MS} ms/request")
+          + ", ".join(f"{v} at {k}" for k, v in TARGET_IDEAL.items()) + f"; CPU <= {TARGET_CPU_MS} ms/request at "
+          + " and ".join(str(lv) for lv in sorted(CPU_LEVELS)))
     return 1 if missed else 0
 
 
