@@ -191,3 +191,34 @@ def test_the_entries_of_one_turn_of_the_loop_go_to_the_writer_as_one_item(tmp_pa
     cache = ResponseCache(tmp_path / "r.sqlite")
     assert [cache.get(k) for k in "abcd"] == [{"text": k} for k in "abcd"]
     cache.close()
+
+
+def test_entries_held_when_their_loop_stopped_go_to_the_writer_from_the_next_loop(tmp_path, monkeypatch):
+    """A loop stopped in the middle of its turn (Ctrl-C) never runs the hand-off it was given:
+    the next entry stored on another loop takes the held ones with it."""
+    items: list[list[str]] = []
+    real = Writer.put
+    monkeypatch.setattr(Writer, "put", lambda self, item: (items.append([k for k, _ in item]), real(self, item)))
+    client = ChatClient("http://127.0.0.1:9/v1", cache=ResponseCache(tmp_path / "r.sqlite"))
+
+    async def store(key, interrupt=False):
+        client._store(key, {"text": key})
+        if interrupt:
+            raise KeyboardInterrupt
+
+    first = asyncio.new_event_loop()
+    with pytest.raises(KeyboardInterrupt):
+        first.run_until_complete(store("a", interrupt=True))
+    first.close()
+    assert items == [], "the first loop's hand-off never ran"
+
+    async def then():
+        await store("b")
+        await asyncio.sleep(0)
+        assert items == [["a", "b"]]
+        await client.aclose()
+
+    asyncio.run(then())
+    cache = ResponseCache(tmp_path / "r.sqlite")
+    assert cache.get("a") == {"text": "a"} and cache.get("b") == {"text": "b"}
+    cache.close()

@@ -126,6 +126,7 @@ class ChatClient:
         self._writer: Writer | None = None
         self._unwritten: dict[str, dict[str, Any]] = {}  # not yet stored: lookups see them
         self._to_write: list[tuple[str, dict[str, Any]]] = []  # stored in this turn of the loop
+        self._hand_off: asyncio.AbstractEventLoop | None = None  # the loop a hand-off is due on
         self._fingerprint: str | None = None  # the last system_fingerprint a live answer carried
 
     @property
@@ -271,12 +272,15 @@ class ChatClient:
         them in order, those queued meanwhile in one transaction, and never wakes the loop when
         it is done; lookups see an entry until it is written, and `aclose` waits for them all."""
         self._unwritten[key] = entry
-        if not self._to_write:
-            asyncio.get_running_loop().call_soon(self._hand_to_writer)
         self._to_write.append((key, entry))
+        loop = asyncio.get_running_loop()
+        if self._hand_off is not loop:  # none due on this loop (one due on a loop that stopped never comes)
+            self._hand_off = loop
+            loop.call_soon(self._hand_to_writer)
 
     def _hand_to_writer(self) -> None:
         """Queue the entries stored since the last hand-off for the writer thread (one item)."""
+        self._hand_off = None
         if not self._to_write:
             return
         entries, self._to_write = self._to_write, []
