@@ -22,6 +22,9 @@ _FLAT = (str, int, float, bool, type(None))
 #: Strings up to this length are shared between the records of one load (``strings``).
 _SHARED_STR = 64
 
+#: `Meta.get`'s default when `Meta.__getitem__` asks it (no stored value is this object).
+_ABSENT = object()
+
 
 class _Layout:
     """The keys of a `Meta` in order, where each is, and which are packed."""
@@ -114,12 +117,10 @@ class Meta(MutableMapping[str, Any]):
 
     # -- the mapping ---------------------------------------------------------------------
     def __getitem__(self, key: str) -> Any:
-        state = self._state
-        if state is None:
-            return self._dict[key]  # type: ignore[index]
-        layout, values, _ = state
-        i = layout.index[key]  # KeyError(key) when absent, as a dict
-        return self._unpack()[key] if layout.packed[i] else values[i]
+        value = self.get(key, _ABSENT)
+        if value is _ABSENT:
+            raise KeyError(key)
+        return value
 
     def get(self, key: str, default: Any = None) -> Any:
         state = self._state

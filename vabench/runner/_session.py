@@ -189,11 +189,7 @@ class Session:
             done: list[Record] = []
             try:
                 while self._answers and len(done) < BATCH:
-                    item = self._answers.popleft()
-                    try:
-                        done.append(self.record(*item))
-                    except BaseException as exc:  # noqa: BLE001 - re-raised by finish/drain/close
-                        self._fail(exc)
+                    if not self._scored_into(done, self._answers.popleft()):
                         break
                     if len(self._answers) < BACKLOG:
                         await asyncio.sleep(0)  # the network first: answers wait in memory meanwhile
@@ -267,12 +263,19 @@ class Session:
             return
         done: list[Record] = []
         for item in items:
-            try:
-                done.append(self.record(*item))
-            except BaseException as exc:  # noqa: BLE001 - re-raised by finish/drain/close
-                self._fail(exc)
+            if not self._scored_into(done, item):
                 break
         self._keep_logged(done)
+
+    def _scored_into(self, done: list[Record], item: _Answer) -> bool:
+        """Append the record of ``item`` to ``done``; False when making it failed (the failure is
+        kept in `error`, and the answers not yet scored are dropped: see `_fail`)."""
+        try:
+            done.append(self.record(*item))
+        except BaseException as exc:  # noqa: BLE001 - re-raised by finish/drain/close
+            self._fail(exc)
+            return False
+        return True
 
     def _keep_logged(self, recs: list[Record]) -> None:
         """`_keep_all`, a failure of the log kept in `error`."""
