@@ -27,7 +27,7 @@ BOX_SAMPLINGS: tuple[str, ...] = ("grid9", "center", "dense")
 
 _CLIENT_ARGS = ("timeout", "connect_timeout", "probe_timeout", "max_retries", "max_in_flight", "backoff_base",
                 "backoff_cap", "max_retry_after", "retry_budget", "breaker_threshold", "breaker_cooldown",
-                "breaker_cooldown_cap", "give_up_after")
+                "breaker_cooldown_cap", "give_up_after", "transport")
 
 
 def usage_error(message: str) -> Exception:

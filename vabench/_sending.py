@@ -19,7 +19,7 @@ from collections.abc import Callable, Iterator
 from contextvars import ContextVar
 from typing import Any
 
-__all__ = ["send_slot", "send_slots"]
+__all__ = ["send_slot", "send_slots", "slot_limit"]
 
 _SLOTS: ContextVar[_Slots | None] = ContextVar("vabench_send_slots", default=None)
 
@@ -27,11 +27,12 @@ _SLOTS: ContextVar[_Slots | None] = ContextVar("vabench_send_slots", default=Non
 class _Slots:
     """The run's send slots: a semaphore, and what to call (once) when every slot is first held."""
 
-    __slots__ = ("_free", "_on_full")
+    __slots__ = ("_free", "_on_full", "limit")
 
     def __init__(self, limit: int, on_full: Callable[[], object] | None) -> None:
         import asyncio
 
+        self.limit = limit
         self._free = asyncio.Semaphore(limit)
         self._on_full = on_full
 
@@ -68,6 +69,13 @@ def send_slot() -> _SendSlot:
     bound outside a run, or in a run that gives its adapter no more samples than
     ``--concurrency``)."""
     return _SendSlot()
+
+
+def slot_limit() -> int | None:
+    """How many requests the run lets its adapter have at a server at once, here (None: no bound,
+    or outside a run). The client reads it to choose how it sends (see `ClientOptions.transport`)."""
+    slots = _SLOTS.get()
+    return slots.limit if slots is not None else None
 
 
 @contextlib.contextmanager

@@ -179,7 +179,8 @@ def _records(out):
 _TAG = re.compile(r"Task: (.+?)\n")
 
 
-def test_cli_run_with_30_percent_transient_faults_every_sample_once(tmp_path):
+@pytest.mark.parametrize("concurrency", ["16", "128"])  # requests sent from the loop, and from the sidecar
+def test_cli_run_with_30_percent_transient_faults_every_sample_once(tmp_path, concurrency):
     rng = __import__("random").Random(11)
     plan = [rng.choice(TRANSIENT) if rng.random() < 0.3 else "ok" for _ in range(3000)]
     fake = fake_server_module()
@@ -188,7 +189,7 @@ def test_cli_run_with_30_percent_transient_faults_every_sample_once(tmp_path):
         return __import__("json").dumps({"points": [[500, 500]], "for": _TAG.search(fake.request_text(body)).group(1)})
 
     with fake.FakeOpenAIServer(reply=reply, faults=lambda b, n: plan[n], hang_s=1.5, retry_after=0.02) as srv:
-        proc = _vabench_run(srv.url, tmp_path / "run", "--concurrency", "16", "--model-arg", "timeout=0.5",
+        proc = _vabench_run(srv.url, tmp_path / "run", "--concurrency", concurrency, "--model-arg", "timeout=0.5",
                             "--model-arg", "backoff_base=0.01", "--model-arg", "max_retries=10")
     assert proc.returncode == 0, proc.stderr  # every transient fault was retried away
     recs = _records(tmp_path / "run")
@@ -231,11 +232,13 @@ def test_cli_permanent_faults_end_partial_and_resume_retries_them(tmp_path):
     assert __import__("json").loads((tmp_path / "run" / "run.json").read_text())["status"] == "complete"
 
 
-def test_cli_api_key_never_reaches_disk_or_logs(tmp_path):
+@pytest.mark.parametrize("concurrency", ["4", "128"])  # requests sent from the loop, and from the sidecar
+def test_cli_api_key_never_reaches_disk_or_logs(tmp_path, concurrency):
     key = "sk-vabench-CLI-RECOGNISABLE-51d2e8"
     fake = fake_server_module()
     with fake.FakeOpenAIServer(reply='{"points": [[500, 500]]}', script=["401"] + ["503"] * 3) as srv:
-        proc = _vabench_run(srv.url, tmp_path / "run", "--limit", "5", "--model-arg", "api_key_env=VB_TEST_KEY",
+        proc = _vabench_run(srv.url, tmp_path / "run", "--limit", "5", "--concurrency", concurrency,
+                            "--model-arg", "api_key_env=VB_TEST_KEY",
                             "--model-arg", "backoff_base=0.01", env={"VB_TEST_KEY": key})
     assert {r.headers.get("authorization") for r in srv.requests} == {f"Bearer {key}"}
     assert proc.returncode == 3, proc.stderr  # the 401 is not retried: one recorded error, a partial run

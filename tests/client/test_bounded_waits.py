@@ -11,6 +11,9 @@ from hypothesis import strategies as st
 
 from vabench.client import BreakerPolicy, ChatClient, ClientError, ClientOptions, RetryPolicy
 
+#: each test runs through the sidecar process and on the event loop (conftest.each_transport)
+pytestmark = pytest.mark.usefixtures("each_transport")
+
 
 def _many(client: ChatClient, n: int) -> list[BaseException | tuple]:
     async def go():

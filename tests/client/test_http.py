@@ -11,6 +11,9 @@ import pytest
 from vabench.adapter import AdapterError
 from vabench.client import ChatClient, ClientError, ClientOptions, RetryPolicy
 
+#: each test runs through the sidecar process and on the event loop (conftest.each_transport)
+pytestmark = pytest.mark.usefixtures("each_transport")
+
 FAST = ClientOptions.from_args(
     timeout=0.5, connect_timeout=0.5, max_attempts=4, backoff_base=0.01, backoff_cap=0.02,
     breaker_cooldown=0.01,

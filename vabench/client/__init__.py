@@ -4,7 +4,9 @@
 served model: pooled connections, timeouts, a per-endpoint limit, retries with backoff that
 honour ``Retry-After`` within a retry budget, least-in-flight routing over replicas with a
 circuit breaker, a probe of each endpoint before the first request, and the SQLite
-`ResponseCache`. Model adapters and the judge both use it.
+`ResponseCache`. From 128 requests in flight on they are sent from a sidecar process, so
+the caller's event loop keeps its time for the answers (``transport``, docs/http-client.md).
+Model adapters and the judge both use it.
 """
 
 from ._cache import ResponseCache, cache_key, default_cache_path, hash_images

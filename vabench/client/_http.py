@@ -12,6 +12,7 @@ import asyncio
 import json
 import logging
 import random
+import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
@@ -19,13 +20,14 @@ from typing import Any
 import orjson
 
 from .._secrets import url_secrets
-from .._sending import send_slot
+from .._sending import send_slot, slot_limit
 from ._cache import ResponseCache, cache_key
 from ._endpoints import Endpoint, EndpointPool, PoolUnavailable, parse_base_urls
 from ._errors import ClientError, EndpointUnreachable, redact
-from ._options import ClientOptions
+from ._options import SIDECAR_FROM, ClientOptions
 from ._probe import ProbeResult, probe_endpoint
 from ._retry import is_quota_error, retry_after_seconds, retryable_status
+from ._sidecar import Sidecar, SidecarTransport
 from ._transport import Transport, TransportFailure
 from ._usage import Usage, UsageMeter
 from ._worker import Worker, Writer
@@ -116,7 +118,8 @@ class ChatClient:
         self.cache = ResponseCache() if cache is True else (cache if isinstance(cache, ResponseCache) else None)
         self.usage = UsageMeter()
         self._rng = random.Random(seed)
-        self._transport: Transport | None = None  # built on first use, inside the running loop
+        self._transport: Transport | SidecarTransport | None = None  # built on first use, inside the running loop
+        self._sidecar: Sidecar | None = None  # the process that sends the requests, when one does
         self._loop: asyncio.AbstractEventLoop | None = None
         self._probed: dict[str, list[ProbeResult]] = {}  # model -> one result per endpoint
         self._probing: dict[str, asyncio.Future[list[ProbeResult]]] = {}
@@ -134,7 +137,7 @@ class ChatClient:
         """Endpoint URLs (credentials stripped): the endpoint identity in cache keys."""
         return self.pool.labels
 
-    def _client(self) -> Transport:
+    def _client(self) -> Transport | SidecarTransport:
         loop = asyncio.get_running_loop()
         if self._transport is not None and self._loop is not loop:
             # used from a new event loop (e.g. a second asyncio.run): the old pool belongs to the old loop
@@ -146,10 +149,27 @@ class ChatClient:
             total = o.max_in_flight * len(self.pool.endpoints)
             # plain-http endpoints never use TLS: skip loading the CA bundle (~0.1 s at start-up)
             tls = any(e.url.startswith("https:") for e in self.pool.endpoints)
-            self._transport = Transport(connect_timeout=o.connect_timeout, read_timeout=o.read_timeout,
-                                        max_connections=total + len(self.pool.endpoints), tls=tls)
+            settings = {"connect_timeout": o.connect_timeout, "read_timeout": o.read_timeout,
+                        "max_connections": total + len(self.pool.endpoints), "tls": tls}
+            if self._sends_from_sidecar(total):
+                if self._sidecar is None:
+                    self._sidecar = Sidecar(**settings)
+                self._transport = SidecarTransport(self._sidecar)
+            else:
+                self._transport = Transport(**settings)
         self._loop = loop
         return self._transport
+
+    def _sends_from_sidecar(self, total: int) -> bool:
+        """Whether requests go through the sidecar process (`ClientOptions.transport`): under
+        "auto", when at least `SIDECAR_FROM` can be in flight at once (the endpoints' limit, and
+        the run's send slots when it bounds them), except on Windows."""
+        mode = self.options.transport
+        if mode != "auto":
+            return mode == "sidecar"
+        bound = slot_limit()
+        in_flight = total if bound is None else min(total, bound)
+        return in_flight >= SIDECAR_FROM and sys.platform != "win32"
 
     def _redact(self, text: str) -> str:
         return redact(text, self._secrets)
@@ -419,7 +439,14 @@ class ChatClient:
         for the longer of the two, not for both."""
         self._hand_to_writer()
         writer, self._writer = self._writer, None
-        await asyncio.gather(asyncio.to_thread(self._close_threads, writer), self.release_transport())
+        await asyncio.gather(asyncio.to_thread(self._close_threads, writer), self._close_transport())
+
+    async def _close_transport(self) -> None:
+        """Close the connections; then let the sidecar process end, off the loop."""
+        await self.release_transport()
+        sidecar, self._sidecar = self._sidecar, None
+        if sidecar is not None:
+            await asyncio.to_thread(sidecar.close)
 
     def _close_threads(self, writer: Writer | None) -> None:
         """Off the loop: stop the prepare worker, let ``writer`` store what is queued, close the cache."""

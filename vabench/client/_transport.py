@@ -5,7 +5,9 @@ aiohttp was chosen by measurement (docs/http-client.md): against a loopback serv
 at about 0.3 ms of client CPU per request; httpx 0.29 on httpcore 1.0.9 collapses (0.49 and
 0.04 of ideal, 5–19 ms per request, its pool is O(connections × waiters) per event) and the
 maintained fork httpx2 fixes the pool but costs ~1 ms per request, which on a 2-core machine
-caps it near 0.5 of ideal at 256 in flight. aiohttp is imported only when a client is built.
+caps it near 0.5 of ideal at 256 in flight. aiohttp is imported only when a transport is
+built: on the caller's event loop, or in the sidecar process (`_sidecar_main`), which loads
+this module on its own, so it imports nothing of vabench.
 """
 
 from __future__ import annotations

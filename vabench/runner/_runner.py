@@ -187,11 +187,11 @@ async def _drive(session: Session, pending: list[Sample], options: RunOptions) -
             session.sync()
 
     loop = asyncio.get_running_loop()
-    ahead = bool(getattr(session.adapter, "prepares_ahead", False))
+    limit = _slot_limit(session.adapter, options)
     # the tasks made here share the slots
-    with send_slots(options.concurrency if ahead else None, on_full=more.set):
+    with send_slots(limit, on_full=more.set):
         workers = [asyncio.create_task(worker(i >= options.concurrency))
-                   for i in range(min(options.concurrency * (2 if ahead else 1), len(batches)))]
+                   for i in range(min(options.concurrency * (1 if limit is None else 2), len(batches)))]
     sync_task = asyncio.create_task(syncer())
     interrupted = False
 
@@ -217,6 +217,12 @@ async def _drive(session: Session, pending: list[Sample], options: RunOptions) -
         if isinstance(res, Exception):
             raise res
     return interrupted
+
+
+def _slot_limit(adapter: Adapter, options: RunOptions) -> int | None:
+    """The run's send slots (see `vabench._sending`): ``--concurrency`` for an adapter that
+    prepares ahead, which then gets twice as many samples at once; none for the others."""
+    return options.concurrency if getattr(adapter, "prepares_ahead", False) else None
 
 
 def _prepare(run_dir: Path, options: RunOptions) -> tuple[RunHeader | None, list[Record]]:
@@ -312,7 +318,9 @@ def execute(
     targets = _targets(suites, adapter, options.limit)
     pending = [s for s in targets if to_ask(records.get(s.key))]
     if pending:
-        _probe(adapter, run_dir if created else None)
+        # inside the run's send slots: the client sizes how it sends by what may be in flight
+        with send_slots(_slot_limit(adapter, options)):
+            _probe(adapter, run_dir if created else None)
     write_json_atomic(run_dir / HEADER_NAME, header.to_json())
 
     bar = _progress(len(targets), len(targets) - len(pending), options.progress, header.adapter["name"])
