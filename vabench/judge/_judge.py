@@ -18,6 +18,7 @@ import numpy as np
 from vabench import metrics
 
 from .._gc import gc_frozen
+from .._sending import send_slots
 from ..render import judge_image
 from ..runlog import Run, load_run, now_iso, update_header, write_judge_rows
 from ._prompt import RUBRIC, JudgePrompt
@@ -219,7 +220,9 @@ def judge_run(
                  f"{judge_spec.concurrency} request(s) in flight)")
     rows: list[dict[str, Any]] = []
     if flat:
-        with gc_frozen():  # the requests make reference cycles: collected even inside a command that paused it
+        # the requests make reference cycles: collected even inside a command that paused it; the
+        # send slots say how many may be in flight, which the client sizes its sending by
+        with gc_frozen(), send_slots(judge_spec.concurrency):
             rows = asyncio.run(_judge_all(flat, adapter, judge_spec))
     usage = adapter.usage_totals() if callable(getattr(adapter, "usage_totals", None)) else None
     summary: dict[str, dict[str, Any]] = {}
