@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from .._sending import send_slots
 from ..adapter import Adapter, AdapterError
 from ..answer import Answer
 from ..region import Region
@@ -99,7 +100,8 @@ def _ask(adapter: Adapter, sample: Sample, ep: Episode) -> None:
     from ..answers import parse
 
     t0 = time.perf_counter()
-    out = asyncio.run(adapter.predict_batch([sample]))[0]
+    with send_slots(1):  # one request at a time: an HTTP client sends it from this loop, no sidecar
+        out = asyncio.run(adapter.predict_batch([sample]))[0]
     ep.latency_s = time.perf_counter() - t0
     if isinstance(out, BaseException):
         if isinstance(out, AdapterError):
