@@ -13,6 +13,8 @@ invocation:
   boxes replicated; the masks are left out, as decoding a mask is a per-dataset cost of
   about 2 ms that benchmarks/runner_overhead.py covers), response cache on and cold, every
   answer parsed, scored and logged; the time is the runner phase (``duration_s`` of run.json);
+  from 128 in flight on the run sends its requests from the client's sidecar process (its
+  ``transport=auto``; docs/http-client.md), whose CPU time counts in the run's;
 - a bare loop of the chosen HTTP client (aiohttp) sending the same number of requests with
   the same body shape (image as a data URL) at the same concurrency.
 
