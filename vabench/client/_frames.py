@@ -20,7 +20,7 @@ from typing import Any
 
 import orjson
 
-__all__ = ["HEADER", "FrameReader", "FrameWriter", "pack", "unpack_meta"]
+__all__ = ["HEADER", "FrameReader", "FrameWriter", "TurnBatch", "pack", "unpack_meta"]
 
 #: request id, meta length, body length (little-endian, unsigned 32-bit each)
 HEADER = struct.Struct("<III")
@@ -147,3 +147,23 @@ class FrameWriter:
             self.closed = True
             self._queued.clear()
             os.close(self._fd)
+
+
+class TurnBatch:
+    """Messages queued during one turn of the event loop, handed to a `FrameWriter` together at
+    its end: one write and one wake-up of the other side for a burst, not one per message."""
+
+    __slots__ = ("_loop", "_writer", "_queued")
+
+    def __init__(self, loop: asyncio.AbstractEventLoop, writer: FrameWriter) -> None:
+        self._loop, self._writer = loop, writer
+        self._queued: list[bytes] = []
+
+    def add(self, message: bytes) -> None:
+        if not self._queued:
+            self._loop.call_soon(self._flush)
+        self._queued.append(message)
+
+    def _flush(self) -> None:
+        queued, self._queued = self._queued, []
+        self._writer.write(b"".join(queued))  # a closed writer drops it: its reader's end says why

@@ -34,7 +34,7 @@ try:
 except ImportError:  # Windows
     fcntl = None  # type: ignore[assignment]
 
-from ._frames import FrameReader, FrameWriter, pack, unpack_meta
+from ._frames import FrameReader, FrameWriter, TurnBatch, pack, unpack_meta
 from ._transport import Reply, TransportFailure
 
 __all__ = ["Headers", "Sidecar", "SidecarTransport"]
@@ -171,7 +171,7 @@ class _Link:
         self.reader: FrameReader | None = None
         self.replies: Any = None  # the file object of the reply pipe's duplicate
         self.outstanding = 0  # requests written whose reply has not been read
-        self.unsent: list[bytes] = []  # frames of this turn of the loop, written together at its end
+        self.batch: TurnBatch | None = None  # the requests of this turn of the loop, written at its end
         self.ended = False
 
     @property
@@ -182,12 +182,6 @@ class _Link:
     def quiet(self) -> bool:
         """Nothing owed and nothing half-read: the process can serve another link."""
         return self.outstanding == 0 and not (self.reader is not None and self.reader.partial)
-
-    def send(self) -> None:
-        """Write the frames of this turn of the loop: one write, one wake-up of the sidecar."""
-        frames, self.unsent = self.unsent, []
-        if self.out is not None:
-            self.out.write(b"".join(frames))  # a broken pipe: the reply pipe's end fails them
 
     def on_reply(self, request_id: int, meta: bytes, body: bytes) -> None:
         self.outstanding -= 1
@@ -256,9 +250,7 @@ class SidecarTransport:
         future: asyncio.Future[Reply] = asyncio.get_running_loop().create_future()
         link.pending[request_id] = future
         meta = {"method": method, "url": url, "headers": headers, "timeout": timeout, "body": body is not None}
-        if not link.unsent:
-            asyncio.get_running_loop().call_soon(link.send)
-        link.unsent.append(pack(request_id, meta, body))
+        link.batch.add(pack(request_id, meta, body))  # type: ignore[union-attr]
         link.outstanding += 1
         try:
             return await future
@@ -280,6 +272,7 @@ class SidecarTransport:
             link = _Link(self._sidecar, proc)
             # duplicates: closing this loop's ends leaves the process's own pipes open
             link.out = FrameWriter(loop, os.dup(proc.stdin.fileno()))
+            link.batch = TurnBatch(loop, link.out)
             link.replies = os.fdopen(os.dup(proc.stdout.fileno()), "rb", 0)
             link.reader = FrameReader(link.on_reply, link.on_end)
             link.inbound, _ = await loop.connect_read_pipe(lambda: link.reader, link.replies)

@@ -24,7 +24,7 @@ import signal
 import sys
 from typing import Any
 
-from _frames import FrameReader, FrameWriter, pack, unpack_meta
+from _frames import FrameReader, FrameWriter, TurnBatch, pack, unpack_meta
 from _transport import Transport, TransportFailure
 
 del sys.path[0]  # this file's folder: nothing else is to be imported from it
@@ -33,15 +33,9 @@ del sys.path[0]  # this file's folder: nothing else is to be imported from it
 async def _serve(config: dict[str, Any], requests_fd: int, replies_fd: int) -> None:
     loop = asyncio.get_running_loop()
     transport = Transport(**config)
-    out = FrameWriter(loop, replies_fd)
-    unsent: list[bytes] = []  # replies of this turn of the loop, written together at its end
+    replies = TurnBatch(loop, FrameWriter(loop, replies_fd))  # the replies of a turn go in one write
     tasks: set[asyncio.Task[None]] = set()
     ended: asyncio.Future[BaseException | None] = loop.create_future()
-
-    def send() -> None:
-        frames = b"".join(unsent)
-        unsent.clear()
-        out.write(frames)
 
     async def answer(request_id: int, meta: dict[str, Any], body: bytes) -> None:
         try:
@@ -53,9 +47,7 @@ async def _serve(config: dict[str, Any], requests_fd: int, replies_fd: int) -> N
             frame = pack(request_id, {"failure": exc.kind, "what": exc.what}, None)
         except Exception as exc:  # noqa: BLE001 - every request gets a reply, never silence
             frame = pack(request_id, {"failure": "broken", "what": f"{type(exc).__name__}: {exc}"}, None)
-        if not unsent:
-            loop.call_soon(send)
-        unsent.append(frame)
+        replies.add(frame)
 
     def on_request(request_id: int, meta: bytes, body: bytes) -> None:
         task = loop.create_task(answer(request_id, unpack_meta(meta), body))
